@@ -1,0 +1,83 @@
+"""Command line: ``porodolfinx <subcommand> [CONFIG.toml] --output DIR``.
+
+Exit status: 0 on success, 1 when a solver stopped early (its outputs up to that
+point are written), 2 on bad input (nothing is written).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from . import __version__
+from .config import ConfigError, load_config
+
+EXIT_OK, EXIT_SOLVER_STOPPED, EXIT_BAD_INPUT = 0, 1, 2
+
+
+def _error(message: str) -> int:
+    from .parallel import is_root
+
+    if is_root():
+        print(f"porodolfinx: error: {message}", file=sys.stderr, flush=True)
+    return EXIT_BAD_INPUT
+
+
+def _cmd_validate(args) -> int:
+    cfg = load_config(args.config)
+    from .parallel import root_print
+
+    root_print(f"{args.config or '(defaults)'}: valid ({cfg.model.kind}, muscle {cfg.muscle.kind}, "
+               f"{cfg.domain.cells} cells, t_end = {cfg.time.t_end})")
+    return EXIT_OK
+
+
+def _cmd_reduced1d(args) -> int:
+    cfg = load_config(args.config)
+    from .parallel import root_print, world
+
+    comm = world()
+    status = None
+    if comm.rank == 0:  # the reduced solver is serial; other ranks wait
+        from .output1d import write_1d_results
+        from .reduced1d import solve_reduced
+
+        solution = solve_reduced(cfg, progress=not args.quiet)
+        files = write_1d_results(args.output, cfg, solution)
+        status = (solution.completed, solution.message, [str(f) for f in files])
+    completed, message, files = comm.bcast(status, root=0)
+    root_print(f"reduced1d: {message}; wrote {', '.join(Path(f).name for f in files)} to {args.output}")
+    return EXIT_OK if completed else EXIT_SOLVER_STOPPED
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="porodolfinx",
+        description="Active porous media: an elastic, muscle-driven matrix in an incompressible fluid.")
+    parser.add_argument("--version", action="version", version=f"porodolfinx {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    def add(name: str, func, help_text: str, output: bool = True):
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        p.add_argument("config", nargs="?", default=None, help="TOML configuration file (default: built-in defaults)")
+        if output:
+            p.add_argument("--output", "-o", type=Path, default=Path("output") / name, help="output directory")
+            p.add_argument("--quiet", "-q", action="store_true", help="no progress line")
+        p.set_defaults(func=func)
+
+    add("reduced1d", _cmd_reduced1d, "solve the paper's reduced 1D equations for the back-to-labels maps")
+    add("validate", _cmd_validate, "check a configuration file and exit", output=False)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # argparse: --help (0) or a usage error (2)
+        return int(exc.code or 0)
+    try:
+        return args.func(args)
+    except ConfigError as err:
+        return _error(str(err))

@@ -1,0 +1,315 @@
+"""Run configuration: a TOML file mapped onto frozen, validated dataclasses.
+
+Every section is a frozen dataclass whose ``__post_init__`` refuses values outside
+the physical range with a :class:`ConfigError` that names the key, the value and
+what is allowed. :func:`load_config` additionally refuses unknown sections and keys
+(with a did-you-mean suggestion) and wrong types, before any solver is built.
+
+The sections ``model``, ``muscle``, ``domain``, ``time``, ``output`` and ``initial``
+are shared by every 1D solver (the reduced method-of-lines solver and the FEniCSx
+interval mode), so one file drives both.  Symbols follow the paper
+(Farkhutdinov, Gay-Balmaz, Putkaradze); all quantities are dimensionless as in the
+paper's 1D section (lengths in units of the muscle size, stresses in units of the
+elastic modulus, times in units of the elastic wave time).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+import tomllib
+import typing
+from pathlib import Path
+
+MODEL_KINDS = ("compressible_matrix", "doubly_incompressible")
+MUSCLE_KINDS = ("pulse", "travelling", "none")
+INITIAL_KINDS = ("rest", "gaussian", "mode")
+DERIVATIVE_KINDS = ("central", "spectral")
+INTEGRATORS = ("LSODA", "DOP853", "RK45", "BDF", "Radau")
+
+
+class ConfigError(ValueError):
+    """A configuration value is missing, of the wrong type or out of range."""
+
+
+def _require(condition: bool, section: str, key: str, value, allowed: str) -> None:
+    if not condition:
+        raise ConfigError(f"[{section}] {key} = {value!r}: {allowed}")
+
+
+def _require_finite(section: str, obj) -> None:
+    for field in dataclasses.fields(obj):
+        value = getattr(obj, field.name)
+        if isinstance(value, float):
+            _require(math.isfinite(value), section, field.name, value, "must be a finite number")
+
+
+def _require_choice(section: str, key: str, value: str, choices: tuple[str, ...]) -> None:
+    if value not in choices:
+        close = difflib.get_close_matches(value, choices, n=1)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        raise ConfigError(f"[{section}] {key} = {value!r}: must be one of {', '.join(map(repr, choices))}{hint}")
+
+
+@dataclasses.dataclass(frozen=True)
+class ModelConfig:
+    """Material model (paper section 'Simplification: one-dimensional dynamics').
+
+    kind:   "compressible_matrix" (`PDE_XY`) or "doubly_incompressible"
+            (`PDE_XY_2_incompressible`).
+    g0:     reference porosity (fluid volume fraction), 0 < g0 < 1.
+    rho_f:  intrinsic fluid density.
+    rho_s0: reference matrix density per mixture volume (`rho_s_int`).
+    K:      Darcy friction coefficient (`Darcy_law`), K >= 0.
+    alpha:  matrix stiffness in the potential `_sp_potential_0`, alpha > 0.
+    beta:   pore-volume stiffness in `_sp_potential_0`, beta >= 0; in the doubly
+            incompressible model its term vanishes identically (`pot_incompressible`).
+    """
+
+    kind: str = "compressible_matrix"
+    g0: float = 0.5
+    rho_f: float = 1.0
+    rho_s0: float = 1.0
+    K: float = 1.0
+    alpha: float = 1.0
+    beta: float = 1.0
+
+    def __post_init__(self):
+        _require_finite("model", self)
+        _require_choice("model", "kind", self.kind, MODEL_KINDS)
+        _require(0.0 < self.g0 < 1.0, "model", "g0", self.g0, "must satisfy 0 < g0 < 1")
+        _require(self.rho_f > 0.0, "model", "rho_f", self.rho_f, "must be > 0")
+        _require(self.rho_s0 > 0.0, "model", "rho_s0", self.rho_s0, "must be > 0")
+        _require(self.K >= 0.0, "model", "K", self.K, "must be >= 0")
+        _require(self.alpha > 0.0, "model", "alpha", self.alpha, "must be > 0")
+        _require(self.beta >= 0.0, "model", "beta", self.beta, "must be >= 0")
+
+
+@dataclasses.dataclass(frozen=True)
+class MuscleConfig:
+    """Muscle stress s(t, X) as a function of the solid label X.
+
+    kind "pulse" (`s_eq_sims`):       s = S0 exp(-t/T - X^2/W^2)
+    kind "travelling" (`prescribed_S`): s = S0 exp(-(X - U t)_per^2 / W^2)
+    kind "none":                      s = 0
+    S0 amplitude (units of the elastic modulus), W width, T decay time, U speed.
+    """
+
+    kind: str = "pulse"
+    S0: float = 0.1
+    W: float = 1.0
+    T: float = 1.0
+    U: float = 0.5
+
+    def __post_init__(self):
+        _require_finite("muscle", self)
+        _require_choice("muscle", "kind", self.kind, MUSCLE_KINDS)
+        _require(self.W > 0.0, "muscle", "W", self.W, "must be > 0")
+        _require(self.T > 0.0, "muscle", "T", self.T, "must be > 0")
+
+
+@dataclasses.dataclass(frozen=True)
+class DomainConfig:
+    """Periodic interval [-L, L) with ``cells`` grid points / mesh cells."""
+
+    L: float = 10.0
+    cells: int = 256
+
+    def __post_init__(self):
+        _require_finite("domain", self)
+        _require(self.L > 0.0, "domain", "L", self.L, "must be > 0")
+        _require(self.cells >= 8, "domain", "cells", self.cells, "must be an integer >= 8")
+
+
+@dataclasses.dataclass(frozen=True)
+class TimeConfig:
+    """End time and the step of fixed-step solvers (dimensionless time)."""
+
+    t_end: float = 20.0
+    dt: float = 0.01
+
+    def __post_init__(self):
+        _require_finite("time", self)
+        _require(self.t_end > 0.0, "time", "t_end", self.t_end, "must be > 0")
+        _require(self.dt > 0.0, "time", "dt", self.dt, "must be > 0")
+        _require(self.t_end >= self.dt, "time", "t_end", self.t_end, f"must be >= dt = {self.dt!r}")
+
+
+@dataclasses.dataclass(frozen=True)
+class OutputConfig:
+    """Time between saved outputs; the first output is at t = 0."""
+
+    interval: float = 0.1
+
+    def __post_init__(self):
+        _require_finite("output", self)
+        _require(self.interval > 0.0, "output", "interval", self.interval, "must be > 0")
+
+
+@dataclasses.dataclass(frozen=True)
+class InitialConfig:
+    """Initial state. "rest": undeformed and at rest (the paper's runs).
+
+    "gaussian": xi(0,x) = amplitude exp(-x^2/width^2), at rest.
+    "mode":     xi(0,x) = amplitude cos(pi mode x / L), at rest.
+    The fluid label follows phi = -(1-g0)/g0 xi in the doubly incompressible model
+    (so that (1-g0) X + g0 Y = x, `Lagr_var_connect`) and phi = 0 otherwise.
+    """
+
+    kind: str = "rest"
+    amplitude: float = 0.0
+    width: float = 1.0
+    mode: int = 1
+
+    def __post_init__(self):
+        _require_finite("initial", self)
+        _require_choice("initial", "kind", self.kind, INITIAL_KINDS)
+        _require(self.width > 0.0, "initial", "width", self.width, "must be > 0")
+        _require(self.mode >= 1, "initial", "mode", self.mode, "must be an integer >= 1")
+
+
+@dataclasses.dataclass(frozen=True)
+class ReducedConfig:
+    """Method-of-lines settings of the reduced 1D solver.
+
+    derivative: "central" (the paper's second-order differences, `derivs_XY`) or
+                "spectral" (FFT, for a high-accuracy reference).
+    integrator: a scipy.integrate.solve_ivp method. DOP853 (explicit, 8th order) is the
+                default; LSODA (the paper's) is available but its stiffness heuristic
+                switches to dense implicit steps once waves have decayed, ~50x slower here.
+    rtol, atol: integrator tolerances.
+    min_stretch: the run stops (keeping what was computed) once min(X_x, Y_x)
+                falls below this value, i.e. when the solution loses regularity.
+    """
+
+    derivative: str = "spectral"
+    integrator: str = "DOP853"
+    rtol: float = 1e-8
+    atol: float = 1e-10
+    min_stretch: float = 0.05
+
+    def __post_init__(self):
+        _require_finite("reduced", self)
+        _require_choice("reduced", "derivative", self.derivative, DERIVATIVE_KINDS)
+        _require_choice("reduced", "integrator", self.integrator, INTEGRATORS)
+        _require(0.0 < self.rtol < 1.0, "reduced", "rtol", self.rtol, "must satisfy 0 < rtol < 1")
+        _require(self.atol > 0.0, "reduced", "atol", self.atol, "must be > 0")
+        _require(0.0 < self.min_stretch < 1.0, "reduced", "min_stretch", self.min_stretch,
+                 "must satisfy 0 < min_stretch < 1")
+
+
+SECTIONS: dict[str, type] = {
+    "model": ModelConfig,
+    "muscle": MuscleConfig,
+    "domain": DomainConfig,
+    "time": TimeConfig,
+    "output": OutputConfig,
+    "initial": InitialConfig,
+    "reduced": ReducedConfig,
+}
+
+
+@dataclasses.dataclass(frozen=True)
+class Config:
+    """A complete, validated run configuration."""
+
+    model: ModelConfig = ModelConfig()
+    muscle: MuscleConfig = MuscleConfig()
+    domain: DomainConfig = DomainConfig()
+    time: TimeConfig = TimeConfig()
+    output: OutputConfig = OutputConfig()
+    initial: InitialConfig = InitialConfig()
+    reduced: ReducedConfig = ReducedConfig()
+
+    def __post_init__(self):
+        _require(self.output.interval <= self.time.t_end, "output", "interval", self.output.interval,
+                 f"must be <= [time] t_end = {self.time.t_end!r}")
+        if self.initial.kind == "mode":
+            _require(2 * self.initial.mode < self.domain.cells, "initial", "mode", self.initial.mode,
+                     f"must be < cells/2 = {self.domain.cells // 2} to be resolved")
+
+    def to_dict(self) -> dict[str, dict]:
+        return dataclasses.asdict(self)
+
+    def replace(self, **sections: dict) -> "Config":
+        """A copy with some keys changed, e.g. ``cfg.replace(model={"K": 0.0})``."""
+        updated = {name: dataclasses.replace(getattr(self, name), **values) for name, values in sections.items()}
+        return dataclasses.replace(self, **updated)
+
+
+def _suggest(name: str, choices) -> str:
+    close = difflib.get_close_matches(name, list(choices), n=1)
+    return f" (did you mean {close[0]!r}?)" if close else ""
+
+
+def _coerce(section: str, key: str, value, annotation: str):
+    """Check the TOML value against the field type; ints are accepted for floats."""
+    if annotation == "float":
+        ok = isinstance(value, (int, float)) and not isinstance(value, bool)
+        _require(ok, section, key, value, "must be a number")
+        return float(value)
+    if annotation == "int":
+        ok = isinstance(value, int) and not isinstance(value, bool)
+        _require(ok, section, key, value, "must be an integer")
+        return value
+    if annotation == "str":
+        _require(isinstance(value, str), section, key, value, "must be a string")
+        return value
+    raise TypeError(f"unsupported config field type {annotation!r}")
+
+
+def _build_section(name: str, cls: type, values: dict):
+    if not isinstance(values, dict):
+        raise ConfigError(f"[{name}]: must be a table of keys, got {values!r}")
+    hints = typing.get_type_hints(cls)
+    fields = {f.name for f in dataclasses.fields(cls)}
+    kwargs = {}
+    for key, value in values.items():
+        if key not in fields:
+            raise ConfigError(f"[{name}] {key}: unknown key{_suggest(key, fields)}; "
+                              f"allowed keys: {', '.join(sorted(fields))}")
+        kwargs[key] = _coerce(name, key, value, hints[key].__name__)
+    return cls(**kwargs)
+
+
+def config_from_dict(data: dict) -> Config:
+    """Validate a nested dict (as parsed from TOML) into a :class:`Config`."""
+    for name in data:
+        if name not in SECTIONS:
+            raise ConfigError(f"[{name}]: unknown section{_suggest(name, SECTIONS)}; "
+                              f"allowed sections: {', '.join(SECTIONS)}")
+    sections = {name: _build_section(name, cls, data.get(name, {})) for name, cls in SECTIONS.items()}
+    return Config(**sections)
+
+
+def load_config(path: str | Path | None) -> Config:
+    """Read and validate a TOML configuration file; ``None`` gives the defaults."""
+    if path is None:
+        return Config()
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"config file {str(path)!r}: does not exist")
+    try:
+        with path.open("rb") as f:
+            data = tomllib.load(f)
+    except tomllib.TOMLDecodeError as err:
+        raise ConfigError(f"config file {str(path)!r}: not valid TOML ({err})") from None
+    return config_from_dict(data)
+
+
+def _toml_value(value) -> str:
+    if isinstance(value, str):
+        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(value, float):
+        return repr(value) if math.isfinite(value) else str(value)
+    return str(value)
+
+
+def dumps_toml(cfg: Config) -> str:
+    """The resolved configuration, every default filled in, as TOML text."""
+    lines = ["# resolved porodolfinx configuration (all defaults filled in)"]
+    for name, values in cfg.to_dict().items():
+        lines.append(f"\n[{name}]")
+        lines.extend(f"{key} = {_toml_value(value)}" for key, value in values.items())
+    return "\n".join(lines) + "\n"

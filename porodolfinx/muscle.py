@@ -1,0 +1,71 @@
+"""Muscle stress protocols s(t, X): functions of time and of the solid LABEL X.
+
+The muscle is attached to solid particles, so its stress is prescribed in terms of
+the back-to-labels map X(t, x), not of the spatial point x (paper, discussion after
+`PDE_XY`).  Stresses are in units of the elastic modulus; positive s pulls the
+matrix together (it enters the solid momentum balance as d/dx s).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from .config import MuscleConfig
+
+
+def periodic_offset(z: np.ndarray, L: float) -> np.ndarray:
+    """The paper's ``(z)_per := (z mod 2L) - L`` of `prescribed_S`, in [-L, L)."""
+    return np.mod(z, 2.0 * L) - L
+
+
+def wrap_label(X: np.ndarray, L: float) -> np.ndarray:
+    """A label of the periodic interval mapped back into [-L, L)."""
+    return periodic_offset(X + L, L)
+
+
+@dataclasses.dataclass(frozen=True)
+class PulseStress:
+    """`s_eq_sims`: s = S0 exp(-t/T - X^2/W^2), centred on the label X = 0."""
+
+    S0: float
+    W: float
+    T: float
+    L: float
+
+    def __call__(self, t: float, X: np.ndarray) -> np.ndarray:
+        Xc = wrap_label(X, self.L)
+        return self.S0 * np.exp(-t / self.T - (Xc / self.W) ** 2)
+
+
+@dataclasses.dataclass(frozen=True)
+class TravellingStress:
+    """`prescribed_S`: s = S0 exp(-(X - U t)_per^2 / W^2).
+
+    With the paper's definition of ``(.)_per`` the peak sits where
+    X - U t = L (mod 2L), i.e. it starts at the ends of the interval at t = 0.
+    """
+
+    S0: float
+    W: float
+    U: float
+    L: float
+
+    def __call__(self, t: float, X: np.ndarray) -> np.ndarray:
+        return self.S0 * np.exp(-(periodic_offset(X - self.U * t, self.L) / self.W) ** 2)
+
+
+@dataclasses.dataclass(frozen=True)
+class NoStress:
+    def __call__(self, t: float, X: np.ndarray) -> np.ndarray:
+        return np.zeros_like(X)
+
+
+def muscle_stress_1d(cfg: MuscleConfig, L: float):
+    """The callable s(t, X) configured by the ``[muscle]`` section."""
+    if cfg.kind == "pulse":
+        return PulseStress(cfg.S0, cfg.W, cfg.T, L)
+    if cfg.kind == "travelling":
+        return TravellingStress(cfg.S0, cfg.W, cfg.U, L)
+    return NoStress()

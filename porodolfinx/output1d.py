@@ -1,0 +1,29 @@
+"""Write the outputs every 1D run shares: profiles.npz, timeseries.csv, config.toml, PNGs."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from . import plotting
+from .config import Config
+from .io import write_profiles, write_resolved_config, write_timeseries
+
+
+def write_1d_results(outdir: str | Path, cfg: Config, solution) -> list[Path]:
+    """Write the files of a 1D run (``solution`` as returned by a 1D solver); rank 0 only."""
+    outdir = Path(outdir)
+    label = cfg.model.kind.replace("_", " ")
+    written = [
+        write_resolved_config(outdir, cfg),
+        write_profiles(outdir, x=solution.x, t=solution.t, xi=solution.xi, phi=solution.phi,
+                       xi_t=solution.xi_t, phi_t=solution.phi_t),
+        write_timeseries(outdir, solution.timeseries),
+        plotting.plot_space_time(outdir / "space_time.png", solution.x, solution.t, solution.xi, solution.phi,
+                                 title=f"{label}, muscle {cfg.muscle.kind}"),
+        plotting.plot_momenta(outdir / "momenta.png", solution.timeseries, title=f"{label}: momenta"),
+    ]
+    if cfg.model.kind == "doubly_incompressible":
+        D = (1.0 - cfg.model.g0) * solution.xi + cfg.model.g0 * solution.phi
+        written.append(plotting.plot_D(outdir / "D.png", solution.x, solution.t, D,
+                                       title="doubly incompressible: (1-g0) X + g0 Y - x"))
+    return written

@@ -1,0 +1,134 @@
+"""Configuration loading, the CLI and the shared 1D output files."""
+
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from porodolfinx.cli import main
+from porodolfinx.config import Config, ConfigError, load_config
+from porodolfinx.io import read_timeseries
+
+from conftest import REPO
+
+SMALL_RUN = """
+[model]
+kind = "doubly_incompressible"
+[domain]
+cells = 32
+[time]
+t_end = 1.0
+[output]
+interval = 0.25
+"""
+
+# (TOML text, words the one-line message must contain)
+BAD_CONFIGS = {
+    "g0 above 1": ("[model]\ng0 = 1.5", ["[model] g0", "1.5", "0 < g0 < 1"]),
+    "g0 zero": ("[model]\ng0 = 0", ["[model] g0", "0 < g0 < 1"]),
+    "g0 negative": ("[model]\ng0 = -0.2", ["[model] g0", "-0.2"]),
+    "negative K": ("[model]\nK = -1.0", ["[model] K", "-1.0", ">= 0"]),
+    "zero rho_f": ("[model]\nrho_f = 0.0", ["[model] rho_f", "> 0"]),
+    "negative rho_s0": ("[model]\nrho_s0 = -3", ["[model] rho_s0", "> 0"]),
+    "zero alpha": ("[model]\nalpha = 0", ["[model] alpha", "> 0"]),
+    "non-positive L": ("[domain]\nL = 0", ["[domain] L", "> 0"]),
+    "negative L": ("[domain]\nL = -5.0", ["[domain] L", "-5.0"]),
+    "non-positive t_end": ("[time]\nt_end = 0.0", ["[time] t_end", "> 0"]),
+    "t_end below dt": ("[time]\nt_end = 0.001\ndt = 0.01", ["[time] t_end", ">= dt"]),
+    "non-positive dt": ("[time]\ndt = -0.1", ["[time] dt", "> 0"]),
+    "too few cells": ("[domain]\ncells = 4", ["[domain] cells", ">= 8"]),
+    "unknown key": ("[model]\nalpah = 1.0", ["[model] alpah", "unknown key", "did you mean 'alpha'"]),
+    "unknown section": ("[muscel]\nS0 = 1.0", ["[muscel]", "unknown section", "did you mean 'muscle'"]),
+    "unknown muscle kind": ('[muscle]\nkind = "travleling"', ["[muscle] kind", "'travleling'",
+                                                            "did you mean 'travelling'"]),
+    "unknown model kind": ('[model]\nkind = "elastic"', ["[model] kind", "compressible_matrix"]),
+    "wrong type": ('[model]\nK = "large"', ["[model] K", "'large'", "must be a number"]),
+    "bool for a number": ("[domain]\ncells = true", ["[domain] cells", "integer"]),
+    "float cells": ("[domain]\ncells = 64.5", ["[domain] cells", "integer"]),
+    "output interval": ("[output]\ninterval = 0", ["[output] interval", "> 0"]),
+    "unknown integrator": ('[reduced]\nintegrator = "euler"', ["[reduced] integrator", "LSODA"]),
+    "not TOML": ("[model\nK = 1", ["not valid TOML"]),
+}
+
+
+def test_defaults_are_the_papers_pulse_case():
+    cfg = Config()
+    assert (cfg.model.g0, cfg.model.K, cfg.model.alpha, cfg.model.beta) == (0.5, 1.0, 1.0, 1.0)
+    assert (cfg.muscle.kind, cfg.muscle.S0, cfg.muscle.W, cfg.muscle.T) == ("pulse", 0.1, 1.0, 1.0)
+
+
+@pytest.mark.parametrize("name", BAD_CONFIGS)
+def test_bad_config_is_refused_with_a_clear_message(name, shared_tmp_path, comm, capsys):
+    text, words = BAD_CONFIGS[name]
+    path = shared_tmp_path / "bad.toml"
+    if comm.rank == 0:
+        path.write_text(text)
+    comm.Barrier()
+    with pytest.raises(ConfigError) as err:
+        load_config(path)
+    for word in words:
+        assert word in str(err.value)
+    outdir = shared_tmp_path / "out"
+    assert main(["reduced1d", str(path), "--output", str(outdir), "--quiet"]) == 2
+    assert main(["validate", str(path)]) == 2
+    captured = capsys.readouterr()
+    if comm.rank == 0:
+        lines = captured.err.strip().splitlines()
+        assert len(lines) == 2 and all(line.startswith("porodolfinx: error: ") for line in lines)
+        assert words[0] in lines[0]
+    assert not outdir.exists()  # nothing written
+
+
+def test_missing_config_file(capsys, comm):
+    assert main(["validate", "/nonexistent/run.toml"]) == 2
+    if comm.rank == 0:
+        assert "does not exist" in capsys.readouterr().err
+
+
+def _clean_env():
+    """The environment of a separate CLI process: without mpirun's variables."""
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("OMPI_", "PMIX_", "PRTE_"))}
+    env["PYTHONPATH"] = str(REPO) + os.pathsep + env.get("PYTHONPATH", "")
+    return env
+
+
+def test_cli_process_exit_status_and_no_traceback(tmp_path):
+    """The real console process: bad input exits 2 with one line and no traceback."""
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[model]\nK = -1.0\n")
+    proc = subprocess.run([sys.executable, "-m", "porodolfinx", "reduced1d", str(bad), "--output",
+                           str(tmp_path / "out")], capture_output=True, text=True, env=_clean_env(), cwd=tmp_path)
+    assert proc.returncode == 2
+    assert "Traceback" not in proc.stderr
+    assert proc.stderr.strip() == "porodolfinx: error: [model] K = -1.0: must be >= 0"
+    assert not (tmp_path / "out").exists()
+    help_proc = subprocess.run([sys.executable, "-m", "porodolfinx", "--help"], capture_output=True, text=True,
+                               env=_clean_env())
+    assert help_proc.returncode == 0 and "reduced1d" in help_proc.stdout
+
+
+def test_reduced1d_writes_the_shared_1d_outputs(shared_tmp_path, comm):
+    cfg_path = shared_tmp_path / "run.toml"
+    if comm.rank == 0:
+        cfg_path.write_text(SMALL_RUN)
+    comm.Barrier()
+    outdir = shared_tmp_path / "out"
+    assert main(["reduced1d", str(cfg_path), "--output", str(outdir), "--quiet"]) == 0
+    comm.Barrier()
+    profiles = np.load(outdir / "profiles.npz")
+    assert np.all(np.diff(profiles["x"]) > 0) and profiles["x"].size == 32
+    assert np.allclose(profiles["t"], [0, 0.25, 0.5, 0.75, 1.0])
+    assert profiles["xi"].shape == profiles["phi"].shape == (5, 32)
+    series = read_timeseries(outdir / "timeseries.csv")
+    for column in ("t", "M_s", "M_f", "M", "E", "dissipation", "muscle_power", "D_mean", "D_spread"):
+        assert column in series
+    assert np.allclose(series["t"], profiles["t"])
+    # the resolved config has every default filled in and reproduces the run's config
+    resolved = load_config(outdir / "config.toml")
+    assert resolved == load_config(cfg_path)
+    assert "beta = 1.0" in (outdir / "config.toml").read_text()
+    for png in ("space_time.png", "momenta.png", "D.png"):
+        assert (outdir / png).stat().st_size > 1000
+    assert not list(outdir.glob(".*"))  # no temporary files left behind
