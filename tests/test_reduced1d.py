@@ -118,11 +118,11 @@ def test_D_independent_of_x_doubly_incompressible():
 
 @pytest.mark.parametrize("model", MODELS)
 def test_central_differences_converge_at_second_order(model):
-    reference_cells = 512
+    reference_cells = 1024
     changes = dict(model=dict(kind=model), muscle=dict(kind="pulse"), time=dict(t_end=5.0),
                    output=dict(interval=0.5))
     ref = solve_reduced(BASE.replace(domain=dict(cells=reference_cells), **changes), progress=False)
-    cells = [64, 128, 256]
+    cells = [128, 256, 512]
     errors = []
     for n in cells:
         sol = solve_reduced(BASE.replace(domain=dict(cells=n), reduced=dict(derivative="central"), **changes),

@@ -1,0 +1,70 @@
+"""Potential energies V(b, g) per current volume, and the stresses they define.
+
+Following the paper, V is written in terms of the Finger tensor b and the porosity g
+(equivalently the pore volume v, g = c(b) v with c = c0 / sqrt(det b),
+`c_b_particular_neq`). Stresses are derived by UFL, never by hand:
+
+    p       = dV/dg at fixed b                              (`_sp_pressure_0`)
+    sigma_e = 2 (dV/db)|_v b + V I = 2 (dV/db)|_g b + (V - g p) I      (`sigma_e`)
+
+The second form follows from dc/db . b = -c/2 I: at fixed v, changing b changes g.
+Units: V, sigma_e and p in units of the elastic modulus (dimensionless).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import ufl
+
+from .config import ConfigError
+
+
+class PotentialError(ConfigError):
+    """A potential's parameters are out of range."""
+
+
+@dataclasses.dataclass(frozen=True)
+class PaperPotential:
+    """Frame-indifferent potential that reduces exactly to `_sp_potential_0` in 1D.
+
+        V = alpha/2 (det H - 1)^2 + shear/2 (tr b_iso - d) + beta/2 (g + (1-g0) det H - 1)^2
+
+    with det H = det(b)^(-1/2) (= X_x in 1D) and b_iso = b / det(b)^(1/d) the isochoric
+    Finger tensor (b_iso = 1 in 1D, so the shear term vanishes there). alpha is the
+    modulus of volume changes of the matrix, shear its shear modulus, beta the stiffness
+    of the pore volume. For the doubly incompressible model (1-g) = (1-g0) det H holds
+    identically, so the beta term and p vanish (`pot_incompressible`, `p_sigma_incompressible`).
+    """
+
+    alpha: float = 1.0
+    beta: float = 1.0
+    shear: float = 0.5
+    g0: float = 0.5
+
+    def __post_init__(self):
+        for name in ("alpha", "shear"):
+            if not getattr(self, name) > 0:
+                raise PotentialError(f"[potential] {name} = {getattr(self, name)!r}: must be > 0")
+        if not self.beta >= 0:
+            raise PotentialError(f"[potential] beta = {self.beta!r}: must be >= 0")
+        if not 0 < self.g0 < 1:
+            raise PotentialError(f"[potential] g0 = {self.g0!r}: must satisfy 0 < g0 < 1")
+
+    def energy(self, b, g):
+        d = b.ufl_shape[0]
+        det_H = ufl.det(b) ** (-0.5)
+        trace_iso = ufl.tr(b) * ufl.det(b) ** (-1.0 / d)
+        return (0.5 * self.alpha * (det_H - 1) ** 2 + 0.5 * self.shear * (trace_iso - d)
+                + 0.5 * self.beta * (g + (1 - self.g0) * det_H - 1) ** 2)
+
+
+def stress_and_pressure(potential, b, g):
+    """(sigma_e, p) of ``potential`` at Finger tensor ``b`` and porosity ``g``, by ufl.diff."""
+    b_var = ufl.variable(b)
+    g_var = ufl.variable(g)
+    V = potential.energy(b_var, g_var)
+    p = ufl.diff(V, g_var)
+    identity = ufl.Identity(b.ufl_shape[0])
+    sigma = 2 * ufl.diff(V, b_var) * b_var + (V - g_var * p) * identity
+    return sigma, p
