@@ -69,3 +69,17 @@ def muscle_stress_1d(cfg: MuscleConfig, L: float):
     if cfg.kind == "travelling":
         return TravellingStress(cfg.S0, cfg.W, cfg.U, L)
     return NoStress()
+
+
+def fibre_stress(tension, reference_direction, solid):
+    """Active stress s = T a (x) a along the pushed-forward fibre (DESIGN.md section 4).
+
+    a = F a0 / |F a0| with F = (grad X)^-1; ``tension`` T(t, X) > 0 contracts,
+    ``reference_direction`` a0(X) is a unit vector field of the labels, and ``solid`` a
+    :class:`porodolfinx.kinematics.LabelKinematics`. UFL in, UFL out; any dimension.
+    """
+    import ufl
+
+    pushed = solid.F * reference_direction
+    direction = pushed / ufl.sqrt(ufl.dot(pushed, pushed))
+    return tension * ufl.outer(direction, direction)
