@@ -23,6 +23,8 @@ import typing
 from pathlib import Path
 
 MODEL_KINDS = ("compressible_matrix", "doubly_incompressible")
+FRICTION_KINDS = ("constant", "kozeny_carman")
+LINEAR_SOLVERS = ("mumps", "petsc_options")
 MUSCLE_KINDS = ("pulse", "travelling", "none")
 INITIAL_KINDS = ("rest", "gaussian", "mode")
 DERIVATIVE_KINDS = ("central", "spectral")
@@ -65,6 +67,9 @@ class ModelConfig:
     alpha:  matrix stiffness in the potential `_sp_potential_0`, alpha > 0.
     beta:   pore-volume stiffness in `_sp_potential_0`, beta >= 0; in the doubly
             incompressible model its term vanishes identically (`pot_incompressible`).
+    shear:  shear modulus of the frame-indifferent 2D/3D potential (no effect in 1D).
+    friction: "constant" (K) or "kozeny_carman" (K (1-g)^2 g0 / ((1-g0)^2 g), equal to K
+            at g = g0; FEniCSx solvers only).
     """
 
     kind: str = "compressible_matrix"
@@ -74,10 +79,14 @@ class ModelConfig:
     K: float = 1.0
     alpha: float = 1.0
     beta: float = 1.0
+    shear: float = 0.5
+    friction: str = "constant"
 
     def __post_init__(self):
         _require_finite("model", self)
         _require_choice("model", "kind", self.kind, MODEL_KINDS)
+        _require_choice("model", "friction", self.friction, FRICTION_KINDS)
+        _require(self.shear > 0.0, "model", "shear", self.shear, "must be > 0")
         _require(0.0 < self.g0 < 1.0, "model", "g0", self.g0, "must satisfy 0 < g0 < 1")
         _require(self.rho_f > 0.0, "model", "rho_f", self.rho_f, "must be > 0")
         _require(self.rho_s0 > 0.0, "model", "rho_s0", self.rho_s0, "must be > 0")
@@ -199,6 +208,53 @@ class ReducedConfig:
                  "must satisfy 0 < min_stretch < 1")
 
 
+@dataclasses.dataclass(frozen=True)
+class FemConfig:
+    """FEniCSx discretisation.
+
+    label_degree k: the labels (xi, phi) are P_k, the multiplier (mu, or the projected
+    pressure p of the compressible model) P_{k+1} and the velocities P_{k+2}:
+    velocity/multiplier is a Taylor-Hood pair (inf-sup stable), and since d/dx maps
+    P_{k+1} onto every zero-mean P_k function, the discrete constraint keeps
+    (1-g0) X + g0 Y - x exactly independent of x in 1D (`Lagr_var_connect`).
+    quadrature_degree: 0 chooses 2 (k+2) + k.
+    """
+
+    label_degree: int = 2
+    quadrature_degree: int = 0
+
+    def __post_init__(self):
+        _require(1 <= self.label_degree <= 4, "fem", "label_degree", self.label_degree,
+                 "must be an integer from 1 to 4")
+        _require(self.quadrature_degree >= 0, "fem", "quadrature_degree", self.quadrature_degree,
+                 "must be an integer >= 0 (0: automatic)")
+
+
+@dataclasses.dataclass(frozen=True)
+class SolverConfig:
+    """Newton and linear solver of the FEniCSx time stepper.
+
+    Newton stops when |residual| <= atol or |increment| <= rtol |state|.
+    linear_solver "mumps": direct LU; "petsc_options": only what is set under the
+    PETSc options prefix ``prefix`` (e.g. from the command line).
+    """
+
+    atol: float = 1e-11
+    rtol: float = 1e-12
+    max_iterations: int = 20
+    linear_solver: str = "mumps"
+    prefix: str = "porodolfinx_"
+
+    def __post_init__(self):
+        _require_finite("solver", self)
+        _require(self.atol > 0.0, "solver", "atol", self.atol, "must be > 0")
+        _require(self.rtol > 0.0, "solver", "rtol", self.rtol, "must be > 0")
+        _require(self.max_iterations >= 1, "solver", "max_iterations", self.max_iterations, "must be >= 1")
+        _require_choice("solver", "linear_solver", self.linear_solver, LINEAR_SOLVERS)
+        _require(self.prefix.endswith("_") and self.prefix.replace("_", "").isalnum(), "solver", "prefix",
+                 self.prefix, "must be letters/digits ending in '_'")
+
+
 SECTIONS: dict[str, type] = {
     "model": ModelConfig,
     "muscle": MuscleConfig,
@@ -207,6 +263,8 @@ SECTIONS: dict[str, type] = {
     "output": OutputConfig,
     "initial": InitialConfig,
     "reduced": ReducedConfig,
+    "fem": FemConfig,
+    "solver": SolverConfig,
 }
 
 
@@ -221,6 +279,8 @@ class Config:
     output: OutputConfig = OutputConfig()
     initial: InitialConfig = InitialConfig()
     reduced: ReducedConfig = ReducedConfig()
+    fem: FemConfig = FemConfig()
+    solver: SolverConfig = SolverConfig()
 
     def __post_init__(self):
         _require(self.output.interval <= self.time.t_end, "output", "interval", self.output.interval,

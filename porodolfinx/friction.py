@@ -51,3 +51,11 @@ class KozenyCarmanFriction:
 
     def coefficient(self, g):
         return self.mu_f * (1 - g) ** 2 / (self.k0 * g)
+
+
+def friction_law(model_cfg):
+    """The ``[model] friction`` law, scaled so that K(g0) = ``[model] K``."""
+    if model_cfg.friction == "constant" or model_cfg.K == 0.0:
+        return ConstantFriction(model_cfg.K)
+    g0 = model_cfg.g0
+    return KozenyCarmanFriction(mu_f=1.0, k0=(1 - g0) ** 2 / (model_cfg.K * g0))

@@ -83,3 +83,40 @@ def fibre_stress(tension, reference_direction, solid):
     pushed = solid.F * reference_direction
     direction = pushed / ufl.sqrt(ufl.dot(pushed, pushed))
     return tension * ufl.outer(direction, direction)
+
+
+class LabelTension:
+    """The ``[muscle]`` protocols as UFL expressions T(t, X) of the label X (FEniCSx solvers).
+
+    The 1D protocols act on the first label coordinate X_1 of the periodic interval
+    [-L, L); periodicity is built from the periodic images k = -1, 0, 1 (the reduced
+    solver takes the nearest image; the others add exp(-L^2/W^2)-small terms). Time
+    enters through constants refreshed by :meth:`update`.
+    """
+
+    def __init__(self, cfg: MuscleConfig, L: float, msh):
+        from dolfinx import fem
+
+        self.cfg, self.L = cfg, L
+        self.amplitude = fem.Constant(msh, 0.0)
+        self.centre = fem.Constant(msh, 0.0)
+        self.update(0.0)
+
+    def update(self, t: float) -> None:
+        cfg = self.cfg
+        if cfg.kind == "pulse":
+            self.amplitude.value = cfg.S0 * np.exp(-t / cfg.T)
+            self.centre.value = 0.0
+        elif cfg.kind == "travelling":
+            self.amplitude.value = cfg.S0
+            # peak where X - U t = L (mod 2L), as in `prescribed_S`
+            self.centre.value = wrap_label(np.array(cfg.U * t + self.L), self.L)
+        else:
+            self.amplitude.value = 0.0
+
+    def expression(self, X):
+        import ufl
+
+        W, L = self.cfg.W, self.L
+        images = sum(ufl.exp(-((X[0] - self.centre - 2 * L * k) / W) ** 2) for k in (-1, 0, 1))
+        return self.amplitude * images

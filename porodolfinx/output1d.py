@@ -16,7 +16,7 @@ def write_1d_results(outdir: str | Path, cfg: Config, solution) -> list[Path]:
     written = [
         write_resolved_config(outdir, cfg),
         write_profiles(outdir, x=solution.x, t=solution.t, xi=solution.xi, phi=solution.phi,
-                       xi_t=solution.xi_t, phi_t=solution.phi_t),
+                       **solution.extra_profiles),
         write_timeseries(outdir, solution.timeseries),
         plotting.plot_space_time(outdir / "space_time.png", solution.x, solution.t, solution.xi, solution.phi,
                                  title=f"{label}, muscle {cfg.muscle.kind}"),

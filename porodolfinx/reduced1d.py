@@ -86,6 +86,10 @@ class ReducedSolution:
     message: str
     steps: int
 
+    @property
+    def extra_profiles(self) -> dict[str, np.ndarray]:
+        return dict(xi_t=self.xi_t, phi_t=self.phi_t)
+
 
 class ReducedSolver:
     """The reduced 1D system as a first-order ODE system y' = f(t, y).

@@ -1,0 +1,163 @@
+"""Weak forms of both models on a fixed Eulerian mesh, any dimension (DESIGN.md section 2).
+
+Unknowns (one mixed function, this order): solid label displacement xi (X = x + xi),
+fluid label displacement phi (Y = x + phi), fluid and solid velocities u_f, u_s, and
+the multiplier lam: mu of div(g u_f + (1-g) u_s) = 0 (doubly incompressible) or the
+pressure p = dV/dg projected onto continuous functions (compressible matrix).
+
+Strong form (doubly incompressible, `expressions_explicit_doubly_incompress`,
+`momentum_solid_ii`, momenta in conservation form):
+
+    d_t(rho_f g u_f) + div(rho_f g u_f (x) u_f) = -g grad(p + mu) + K (u_s - u_f)
+    d_t(rho_s u_s)   + div(rho_s u_s (x) u_s)   =  g grad p - (1-g) grad mu + div(sigma_e + s) + K (u_f - u_s)
+    div(g u_f + (1-g) u_s) = 0,   d_t X + grad X u_s = 0,   d_t Y + grad Y u_f = 0
+
+with 1 - g = (1 - g0) det grad X and rho_s = rho_s0 det grad X (the fluid label is then
+passive); the compressible matrix (`expressions_explicit_simple`) has no mu and
+g = g0 det grad Y. Time: implicit midpoint; the momenta are differenced as
+((rho u)^{n+1} - (rho u)^n) / dt with rho from the labels at each level, and every
+other term is evaluated at the midpoint state. Testing with a constant velocity
+(periodic domain) then gives exact discrete conservation of the total momentum.
+The constraint is imposed on the midpoint flux, tested as int flux . grad q (the flux
+is discontinuous), and the multiplier enters the momenta as its adjoint.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import ufl
+
+from .config import Config
+from .friction import friction_law
+from .kinematics import LabelKinematics
+from .muscle import LabelTension, fibre_stress
+from .potentials import PaperPotential, stress_and_pressure
+
+
+@dataclasses.dataclass(frozen=True)
+class Fields:
+    """The unknowns at one time level (UFL expressions)."""
+
+    xi: ufl.core.expr.Expr
+    phi: ufl.core.expr.Expr
+    u_f: ufl.core.expr.Expr
+    u_s: ufl.core.expr.Expr
+    lam: ufl.core.expr.Expr
+
+    @classmethod
+    def of(cls, w) -> "Fields":
+        return cls(*ufl.split(w))
+
+    def values(self) -> list:
+        return [getattr(self, field.name) for field in dataclasses.fields(self)]  # astuple would deep-copy
+
+    def midpoint(self, other: "Fields") -> "Fields":
+        return Fields(*(0.5 * (a + b) for a, b in zip(self.values(), other.values())))
+
+
+class PorousModel:
+    """Constitutive relations and weak forms of one configured model on a mesh."""
+
+    def __init__(self, cfg: Config, msh, dt, fibre_direction=None):
+        m = cfg.model
+        self.cfg = cfg
+        self.msh = msh
+        self.doubly = m.kind == "doubly_incompressible"
+        self.g0, self.rho_f, self.rho_s0 = m.g0, m.rho_f, m.rho_s0
+        self.friction = friction_law(m)
+        self.potential = PaperPotential(alpha=m.alpha, beta=m.beta, shear=m.shear, g0=m.g0)
+        self.tension = LabelTension(cfg.muscle, cfg.domain.L, msh)
+        self.dim = msh.geometry.dim
+        self.fibre = fibre_direction if fibre_direction is not None else ufl.unit_vector(0, self.dim)
+        self.dt = dt
+        k = cfg.fem.label_degree
+        degree = cfg.fem.quadrature_degree or 2 * (k + 2) + k
+        self.dx = ufl.dx(domain=msh, metadata={"quadrature_degree": degree})
+        self.x = ufl.SpatialCoordinate(msh)
+
+    # -- constitutive relations at one state --------------------------------------------
+    def solid(self, f: Fields) -> LabelKinematics:
+        return LabelKinematics(f.xi)
+
+    def fluid(self, f: Fields) -> LabelKinematics:
+        return LabelKinematics(f.phi)
+
+    def porosity(self, f: Fields):
+        """g: from the solid label (doubly incompressible) or the fluid label (compressible)."""
+        if self.doubly:
+            return 1 - (1 - self.g0) * self.solid(f).det_H
+        return self.g0 * self.fluid(f).det_H
+
+    def solid_density(self, f: Fields):
+        return self.rho_s0 * self.solid(f).det_H
+
+    def stress_pressure(self, f: Fields):
+        return stress_and_pressure(self.potential, self.solid(f).b, self.porosity(f))
+
+    def muscle_stress(self, f: Fields):
+        label = self.x + f.xi
+        return fibre_stress(self.tension.expression(label), self.fibre, self.solid(f))
+
+    def friction_coefficient(self, f: Fields):
+        return self.friction.coefficient(self.porosity(f))
+
+    # -- residual -------------------------------------------------------------------
+    def residual(self, w, w_old):
+        """The implicit-midpoint residual F(w; w_old) tested with the mixed test functions."""
+        new, old = Fields.of(w), Fields.of(w_old)
+        mid = new.midpoint(old)
+        eta_s, eta_f, v_f, v_s, q = ufl.TestFunctions(w.function_space)
+        dt, dx = self.dt, self.dx
+        g_new, g_old, g = self.porosity(new), self.porosity(old), self.porosity(mid)
+        rs_new, rs_old, rs = self.solid_density(new), self.solid_density(old), self.solid_density(mid)
+        sigma, p_potential = self.stress_pressure(mid)
+        s = self.muscle_stress(mid)
+        K = self.friction_coefficient(mid)
+        H_s, H_f = self.solid(mid).H, self.fluid(mid).H
+
+        fluid = (self.rho_f * (g_new * new.u_f - g_old * old.u_f) / dt
+                 - K * (mid.u_s - mid.u_f))
+        solid = ((rs_new * new.u_s - rs_old * old.u_s) / dt
+                 - K * (mid.u_f - mid.u_s))
+        F = (ufl.inner(fluid, v_f) - ufl.inner(self.rho_f * g * ufl.outer(mid.u_f, mid.u_f), ufl.grad(v_f))
+             + ufl.inner(solid, v_s) - ufl.inner(rs * ufl.outer(mid.u_s, mid.u_s), ufl.grad(v_s))
+             + ufl.inner(sigma + s, ufl.grad(v_s))) * dx
+        # labels: d_t X + grad X u_s = 0, d_t Y + grad Y u_f = 0 (`evolution_X`)
+        F += (ufl.inner((new.xi - old.xi) / dt + H_s * mid.u_s, eta_s)
+              + ufl.inner((new.phi - old.phi) / dt + H_f * mid.u_f, eta_f)) * dx
+        if self.doubly:
+            flux = g * mid.u_f + (1 - g) * mid.u_s
+            F += (ufl.inner(g * v_f + (1 - g) * v_s, ufl.grad(new.lam))
+                  + ufl.inner(flux, ufl.grad(q))) * dx
+        else:
+            p = new.lam
+            F += (ufl.inner(g * ufl.grad(p), v_f - v_s) + (p - p_potential) * q) * dx
+        return F
+
+    # -- diagnostics (forms at one state) ---------------------------------------------
+    def momentum_forms(self, w):
+        """Components of M_f = int rho_f g u_f and M_s = int rho_s u_s (`fluid_solid_momentum`)."""
+        f = Fields.of(w)
+        fluid = self.rho_f * self.porosity(f) * f.u_f
+        solid = self.solid_density(f) * f.u_s
+        return [fluid[i] * self.dx for i in range(self.dim)], [solid[i] * self.dx for i in range(self.dim)]
+
+    def energy_form(self, w):
+        """E = int 1/2 rho_f g |u_f|^2 + 1/2 rho_s |u_s|^2 + V (`diss_energy`)."""
+        f = Fields.of(w)
+        b = self.solid(f).b
+        g = self.porosity(f)
+        kinetic = 0.5 * self.rho_f * g * ufl.inner(f.u_f, f.u_f) + 0.5 * self.solid_density(f) * ufl.inner(f.u_s, f.u_s)
+        return (kinetic + self.potential.energy(b, g)) * self.dx
+
+    def rate_forms(self, w, w_other=None):
+        """Dissipation int K |u_f - u_s|^2 and muscle power int u_s . div s = -int s : grad u_s
+        (periodic), at the state w or at the midpoint of w and w_other."""
+        f = Fields.of(w)
+        if w_other is not None:
+            f = f.midpoint(Fields.of(w_other))
+        slip = f.u_f - f.u_s
+        dissipation = self.friction_coefficient(f) * ufl.inner(slip, slip) * self.dx
+        power = -ufl.inner(self.muscle_stress(f), ufl.grad(f.u_s)) * self.dx
+        return dissipation, power

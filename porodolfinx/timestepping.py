@@ -1,0 +1,227 @@
+"""Implicit-midpoint time stepping with Newton's method on periodic meshes (dolfinx_mpc).
+
+dolfinx_mpc 0.5 has no NonlinearProblem, so Newton is written out: assemble the
+residual and Jacobian with the multi-point constraint, solve with a KSP configured under
+its own options prefix, ghost-update the increment before the back-substitution
+(a slave's master can be a ghost), and update.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import dolfinx.fem.petsc  # noqa: F401  (registers fem.petsc)
+import dolfinx_mpc
+import numpy as np
+import ufl
+from dolfinx import fem
+from mpi4py import MPI
+from petsc4py import PETSc
+
+from .config import Config, ConfigError
+from .forms import PorousModel
+
+FIELD_NAMES = ("xi", "phi", "u_f", "u_s", "lam")
+
+
+class SolverError(RuntimeError):
+    """A nonlinear or linear solve failed; the message gives the reason."""
+
+
+@dataclasses.dataclass
+class NewtonReport:
+    iterations: int
+    residual: float
+    linear_iterations: int
+
+
+def petsc_options(cfg: Config) -> dict[str, str]:
+    """The PETSc options of the Newton linear solver (under ``[solver] prefix``)."""
+    if cfg.solver.linear_solver == "mumps":
+        return {"ksp_type": "preonly", "pc_type": "lu", "pc_factor_mat_solver_type": "mumps"}
+    return {}
+
+
+def step_counts(cfg: Config) -> tuple[int, int]:
+    """(number of steps, steps between outputs); t_end and the output interval must be multiples of dt."""
+    dt = cfg.time.dt
+    steps, every = cfg.time.t_end / dt, cfg.output.interval / dt
+    for key, section, ratio in (("t_end", "time", steps), ("interval", "output", every)):
+        if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio):
+            raise ConfigError(f"[{section}] {key} = {getattr(getattr(cfg, section), key)!r}: must be a whole "
+                              f"multiple of [time] dt = {dt!r} for the FEniCSx solver")
+    return int(round(steps)), max(1, int(round(every)))
+
+
+class TimeStepper:
+    """State, forms and Newton solver of one configured run on a periodic mesh.
+
+    ``periodic`` is a list of (indicator, relation) pairs for
+    ``MultiPointConstraint.create_periodic_constraint_geometrical``; ``pin_point`` is a
+    point where the multiplier mu (defined up to a constant) is set to zero.
+    """
+
+    def __init__(self, cfg: Config, msh, periodic, pin_point, fibre_direction=None):
+        self.cfg = cfg
+        self.msh = msh
+        self.comm = msh.comm
+        k = cfg.fem.label_degree
+        cell = msh.ufl_cell()
+        label = ufl.VectorElement("Lagrange", cell, k)
+        velocity = ufl.VectorElement("Lagrange", cell, k + 2)
+        multiplier = ufl.FiniteElement("Lagrange", cell, k + 1)
+        self.W = fem.FunctionSpace(msh, ufl.MixedElement([label, label, velocity, velocity, multiplier]))
+        self.collapsed = [self.W.sub(i).collapse() for i in range(len(FIELD_NAMES))]
+
+        self.bcs = []
+        if cfg.model.kind == "doubly_incompressible":
+            Q = self.collapsed[4][0]
+            pin = np.asarray(pin_point, dtype=float)
+
+            def at_pin(x):
+                return np.isclose(np.linalg.norm(x[:msh.geometry.dim].T - pin[:msh.geometry.dim], axis=1), 0.0)
+
+            pin_dofs = fem.locate_dofs_geometrical((self.W.sub(4), Q), at_pin)
+            if self.comm.allreduce(len(pin_dofs[0]), op=MPI.SUM) == 0:
+                raise ValueError(f"no multiplier dof at the pin point {pin_point}")
+            zero = fem.Function(Q)
+            self.bcs = [fem.dirichletbc(zero, pin_dofs, self.W.sub(4))]
+
+        self.mpc = dolfinx_mpc.MultiPointConstraint(self.W)
+        for indicator, relation in periodic:
+            for space in self._scalar_subspaces():
+                self.mpc.create_periodic_constraint_geometrical(space, indicator, relation, self.bcs)
+        self.mpc.finalize()
+
+        V = self.mpc.function_space
+        if self.bcs:  # the forms live on the MPC's space: the pin must too (same dof numbers)
+            self.bcs = [fem.dirichletbc(zero, pin_dofs, V.sub(4))]
+        self.w = fem.Function(V, name="state")
+        self.w_old = fem.Function(V, name="previous_state")
+        self.dt = fem.Constant(msh, PETSc.ScalarType(cfg.time.dt))
+        self.model = PorousModel(cfg, msh, self.dt, fibre_direction)
+        residual = self.model.residual(self.w, self.w_old)
+        self.F = fem.form(residual)
+        self.J = fem.form(ufl.derivative(residual, self.w, ufl.TrialFunction(V)))
+        self._compile_diagnostics()
+
+        self.A = dolfinx_mpc.assemble_matrix(self.J, self.mpc, bcs=self.bcs)
+        self.b = dolfinx_mpc.assemble_vector(self.F, self.mpc)
+        self.dx_vec = self.b.copy()
+        self.ksp = PETSc.KSP().create(self.comm)
+        self.ksp.setOptionsPrefix(cfg.solver.prefix + "newton_")
+        options = PETSc.Options()
+        for key, value in petsc_options(cfg).items():
+            options.setValue(cfg.solver.prefix + "newton_" + key, value)
+        self.ksp.setOperators(self.A)
+        self.ksp.setFromOptions()
+        self.t = 0.0
+        self.step_index = 0
+
+    def _scalar_subspaces(self):
+        """Every scalar component space (mpc 0.5 cannot tabulate blocked sub-spaces of a mixed space)."""
+        for i in range(len(FIELD_NAMES)):
+            sub = self.W.sub(i)
+            n = sub.num_sub_spaces
+            yield from (sub.sub(c) for c in range(n)) if n else (sub,)
+
+    # -- diagnostics -------------------------------------------------------------------
+    def _compile_diagnostics(self):
+        m = self.model
+        fluid, solid = m.momentum_forms(self.w)
+        self._M_f = [fem.form(a) for a in fluid]
+        self._M_s = [fem.form(a) for a in solid]
+        self._E = fem.form(m.energy_form(self.w))
+        self._rates = [fem.form(a) for a in m.rate_forms(self.w)]
+        self._rates_mid = [fem.form(a) for a in m.rate_forms(self.w, self.w_old)]
+
+    def _integral(self, form) -> float:
+        return self.comm.allreduce(fem.assemble_scalar(form), op=MPI.SUM)
+
+    def diagnostics(self) -> dict[str, float]:
+        M_f = np.array([self._integral(f) for f in self._M_f])
+        M_s = np.array([self._integral(f) for f in self._M_s])
+        dissipation, power = (self._integral(f) for f in self._rates)
+        out = dict(t=self.t, M_s=M_s[0], M_f=M_f[0], M=M_s[0] + M_f[0], E=self._integral(self._E),
+                   dissipation=dissipation, muscle_power=power)
+        for i in range(1, len(M_f)):
+            out[f"M_s_{i}"], out[f"M_f_{i}"] = M_s[i], M_f[i]
+        if self.cfg.model.kind == "doubly_incompressible":
+            D = (1 - self.cfg.model.g0) * self.owned_values(0) + self.cfg.model.g0 * self.owned_values(1)
+            lo = self.comm.allreduce(D.min() if D.size else np.inf, op=MPI.MIN)
+            hi = self.comm.allreduce(D.max() if D.size else -np.inf, op=MPI.MAX)
+            out.update(D_min=lo, D_max=hi, D_spread=hi - lo)
+        return out
+
+    def owned_values(self, field: int, component: int = 0) -> np.ndarray:
+        """Owned dof values of one component of one field (no ghosts)."""
+        _, dofs = self.collapsed[field]
+        bs = self.W.dofmap.index_map_bs
+        owned = self.W.dofmap.index_map.size_local * bs
+        dofs = np.asarray(dofs)
+        dim = self.collapsed[field][0].dofmap.index_map_bs
+        dofs = dofs.reshape(-1, dim)[:, component] if dim > 1 else dofs
+        return self.w.x.array[dofs[dofs < owned]]
+
+    def midpoint_rates(self) -> tuple[float, float]:
+        """(dissipation, muscle power) at the midpoint of the last step."""
+        return tuple(self._integral(f) for f in self._rates_mid)
+
+    # -- state ---------------------------------------------------------------------
+    def set_initial(self, field: int, values) -> None:
+        self.w.sub(field).interpolate(values)
+        self.w.x.scatter_forward()
+        self.mpc.backsubstitution(self.w.vector)
+        self.w.x.scatter_forward()
+
+    # -- one step ------------------------------------------------------------------
+    def step(self) -> NewtonReport:
+        """Advance by dt; raises :class:`SolverError` (state left at the last good step) on failure."""
+        self.w_old.x.array[:] = self.w.x.array
+        t_new = self.t + float(self.dt.value)
+        self.model.tension.update(0.5 * (self.t + t_new))
+        try:
+            report = self._newton()
+        except SolverError:
+            self.w.x.array[:] = self.w_old.x.array
+            raise
+        self.t = t_new
+        self.step_index += 1
+        return report
+
+    def _newton(self) -> NewtonReport:
+        cfg = self.cfg.solver
+        linear_its = 0
+        history = []
+        for it in range(cfg.max_iterations + 1):
+            residual = self._assemble_residual()
+            history.append(residual)
+            if not math.isfinite(residual):
+                raise SolverError(f"Newton: residual is {residual} at iteration {it}")
+            if residual <= cfg.atol:
+                return NewtonReport(it, residual, linear_its)
+            if it == cfg.max_iterations:
+                break
+            dolfinx_mpc.assemble_matrix(self.J, self.mpc, bcs=self.bcs, A=self.A)
+            self.ksp.solve(self.b, self.dx_vec)
+            reason = self.ksp.getConvergedReason()
+            if reason < 0:
+                raise SolverError(f"Newton: linear solve failed at iteration {it} (KSP reason {reason})")
+            linear_its += self.ksp.getIterationNumber()
+            self.dx_vec.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
+            self.mpc.backsubstitution(self.dx_vec)
+            self.w.vector.axpy(-1.0, self.dx_vec)
+            self.w.x.scatter_forward()
+            if self.dx_vec.norm() <= cfg.rtol * max(self.w.vector.norm(), 1.0):
+                return NewtonReport(it + 1, self._assemble_residual(), linear_its)
+        raise SolverError(f"Newton did not converge in {cfg.max_iterations} iterations: residual norms "
+                          + ", ".join(f"{r:.2e}" for r in history[-4:]) + f" (atol {cfg.atol})")
+
+    def _assemble_residual(self) -> float:
+        with self.b.localForm() as local:
+            local.set(0.0)
+        dolfinx_mpc.assemble_vector(self.F, self.mpc, b=self.b)
+        self.b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        fem.petsc.set_bc(self.b, self.bcs, self.w.vector, -1.0)
+        return self.b.norm()
