@@ -51,6 +51,26 @@ def _cmd_reduced1d(args) -> int:
     return EXIT_OK if completed else EXIT_SOLVER_STOPPED
 
 
+def _cmd_run(args) -> int:
+    cfg = load_config(args.config)
+    from .timestepping import step_counts
+
+    step_counts(cfg)  # refuse a dt that does not divide t_end / the output interval before any mesh
+    from .interval import solve_interval
+    from .parallel import root_print, world
+
+    comm = world()
+    solution = solve_interval(cfg, comm, progress=not args.quiet)
+    if comm.rank == 0:
+        from .output1d import write_1d_results
+
+        files = write_1d_results(args.output, cfg, solution)
+        names = ", ".join(f.name for f in files)
+    root_print(f"run: {solution.message}; wrote {names if comm.rank == 0 else ''} to {args.output}")
+    comm.Barrier()
+    return EXIT_OK if solution.completed else EXIT_SOLVER_STOPPED
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="porodolfinx",
@@ -66,6 +86,7 @@ def build_parser() -> argparse.ArgumentParser:
             p.add_argument("--quiet", "-q", action="store_true", help="no progress line")
         p.set_defaults(func=func)
 
+    add("run", _cmd_run, "solve the model with FEniCSx on the periodic interval [-L, L) (MPI-parallel)")
     add("reduced1d", _cmd_reduced1d, "solve the paper's reduced 1D equations for the back-to-labels maps")
     add("validate", _cmd_validate, "check a configuration file and exit", output=False)
     return parser

@@ -39,30 +39,35 @@ class FemSolution1D:
 
 
 class VertexSampler:
-    """Values of a field at the mesh vertices, gathered and sorted on rank 0."""
+    """Values of the fields at the mesh vertices, gathered and sorted on rank 0.
 
-    def __init__(self, stepper: TimeStepper, L: float):
+    A Lagrange field's vertex values are its dofs there, read straight from the state
+    array through the sub-space dof maps (collapsing the MPC state segfaults under MPI).
+    """
+
+    def __init__(self, stepper: TimeStepper, L: float, h: float):
         self.stepper = stepper
-        msh = stepper.msh
-        self.V1 = fem.FunctionSpace(msh, ("Lagrange", 1))
-        self.f = fem.Function(self.V1)
-        owned = self.V1.dofmap.index_map.size_local
-        x = self.V1.tabulate_dof_coordinates()[:owned, 0]
-        keep = x < L - 1e-9 * L  # x = L is the periodic image of x = -L
-        gathered = msh.comm.gather(x[keep], root=0)
-        self._keep = keep
-        self._owned = owned
-        if msh.comm.rank == 0:
-            x_all = np.concatenate(gathered)
-            self.order = np.argsort(x_all)
-            self.x = x_all[self.order]
+        W = stepper.W
+        owned_W = W.dofmap.index_map.size_local * W.dofmap.index_map_bs
+        self.indices, self.order = {}, {}
+        for field in range(len(stepper.collapsed)):
+            sub = W.sub(field)
+            space, dofs = (sub.sub(0) if sub.num_sub_spaces else sub).collapse()
+            x = space.tabulate_dof_coordinates()[:, 0]
+            dofs = np.asarray(dofs)
+            at_vertex = np.isclose((x + L) / h, np.round((x + L) / h), rtol=0, atol=1e-8)
+            keep = at_vertex & (x < L - 1e-9 * L) & (dofs < owned_W)  # x = L is the image of x = -L
+            self.indices[field] = dofs[keep]
+            gathered = stepper.comm.gather(x[keep], root=0)
+            if stepper.comm.rank == 0:
+                x_all = np.concatenate(gathered)
+                self.order[field] = np.argsort(x_all)
+                self.x = x_all[self.order[field]]
 
     def __call__(self, field: int) -> np.ndarray | None:
-        self.f.interpolate(self.stepper.w.sub(field).sub(0).collapse())
-        values = self.f.x.array[:self._owned][self._keep]
-        gathered = self.stepper.comm.gather(values, root=0)
+        gathered = self.stepper.comm.gather(self.stepper.w.x.array[self.indices[field]], root=0)
         if self.stepper.comm.rank == 0:
-            return np.concatenate(gathered)[self.order]
+            return np.concatenate(gathered)[self.order[field]]
         return None
 
 
@@ -98,7 +103,7 @@ def solve_interval(cfg: Config, comm: MPI.Comm = MPI.COMM_WORLD, progress: bool 
     """Run the FEniCSx interval mode for ``cfg``; on rank 0 the result holds every output."""
     steps, every = step_counts(cfg)
     stepper = interval_stepper(cfg, comm)
-    sampler = VertexSampler(stepper, cfg.domain.L)
+    sampler = VertexSampler(stepper, cfg.domain.L, 2 * cfg.domain.L / cfg.domain.cells)
     root = comm.rank == 0
     rows, profiles = [], {name: [] for name in ("xi", "phi", "u_s", "u_f")}
     work_dissipated = work_muscle = 0.0
