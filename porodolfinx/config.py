@@ -212,20 +212,20 @@ class ReducedConfig:
 class FemConfig:
     """FEniCSx discretisation.
 
-    label_degree k: the labels (xi, phi) are P_k, the multiplier (mu, or the projected
-    pressure p of the compressible model) P_{k+1} and the velocities P_{k+2}:
-    velocity/multiplier is a Taylor-Hood pair (inf-sup stable), and since d/dx maps
-    P_{k+1} onto every zero-mean P_k function, the discrete constraint keeps
-    (1-g0) X + g0 Y - x exactly independent of x in 1D (`Lagr_var_connect`).
-    quadrature_degree: 0 chooses 2 (k+2) + k.
+    degree m: labels (xi, phi) and velocities are P_m, the multiplier (mu, or the
+    projected pressure p of the compressible model) P_(m-1): a Taylor-Hood pair
+    (inf-sup stable for m >= 2). Labels and velocities share one space on purpose: a
+    richer velocity space has element-scale modes that the label transport does not
+    see, which the elastic force drives with no restoring force (measured: 35% error
+    in u_s at 512 cells with P4 velocities and P2 labels, although xi converged).
+    quadrature_degree: 0 chooses 4 m.
     """
 
-    label_degree: int = 2
+    degree: int = 2
     quadrature_degree: int = 0
 
     def __post_init__(self):
-        _require(1 <= self.label_degree <= 4, "fem", "label_degree", self.label_degree,
-                 "must be an integer from 1 to 4")
+        _require(2 <= self.degree <= 4, "fem", "degree", self.degree, "must be an integer from 2 to 4")
         _require(self.quadrature_degree >= 0, "fem", "quadrature_degree", self.quadrature_degree,
                  "must be an integer >= 0 (0: automatic)")
 
@@ -234,13 +234,14 @@ class FemConfig:
 class SolverConfig:
     """Newton and linear solver of the FEniCSx time stepper.
 
-    Newton stops when |residual| <= atol or |increment| <= rtol |state|.
+    Newton stops when |residual| <= atol or |increment| <= rtol |state|; the defaults are
+    near round-off so that the conserved quantities hold to 1e-10 over long runs.
     linear_solver "mumps": direct LU; "petsc_options": only what is set under the
     PETSc options prefix ``prefix`` (e.g. from the command line).
     """
 
-    atol: float = 1e-11
-    rtol: float = 1e-12
+    atol: float = 1e-14
+    rtol: float = 1e-13
     max_iterations: int = 20
     linear_solver: str = "mumps"
     prefix: str = "porodolfinx_"

@@ -18,8 +18,8 @@ g = g0 det grad Y. Time: implicit midpoint; the momenta are differenced as
 ((rho u)^{n+1} - (rho u)^n) / dt with rho from the labels at each level, and every
 other term is evaluated at the midpoint state. Testing with a constant velocity
 (periodic domain) then gives exact discrete conservation of the total momentum.
-The constraint is imposed on the midpoint flux, tested as int flux . grad q (the flux
-is discontinuous), and the multiplier enters the momenta as its adjoint.
+The constraint is imposed at t^{n+1} and tested as int flux . grad q (the flux is
+discontinuous); the multiplier (at the midpoint) enters the momenta as the adjoint.
 """
 
 from __future__ import annotations
@@ -71,8 +71,8 @@ class PorousModel:
         self.dim = msh.geometry.dim
         self.fibre = fibre_direction if fibre_direction is not None else ufl.unit_vector(0, self.dim)
         self.dt = dt
-        k = cfg.fem.label_degree
-        degree = cfg.fem.quadrature_degree or 2 * (k + 2) + k
+        k = cfg.fem.degree
+        degree = cfg.fem.quadrature_degree or 4 * k
         self.dx = ufl.dx(domain=msh, metadata={"quadrature_degree": degree})
         self.x = ufl.SpatialCoordinate(msh)
 
@@ -127,7 +127,10 @@ class PorousModel:
         F += (ufl.inner((new.xi - old.xi) / dt + H_s * mid.u_s, eta_s)
               + ufl.inner((new.phi - old.phi) / dt + H_f * mid.u_f, eta_f)) * dx
         if self.doubly:
-            flux = g * mid.u_f + (1 - g) * mid.u_s
+            # constraint at t^{n+1}, multiplier at the midpoint (as Crank-Nicolson for
+            # incompressible flow): the end-point velocities satisfy it, so they carry no
+            # undamped (-1)^n constraint mode
+            flux = g_new * new.u_f + (1 - g_new) * new.u_s
             F += (ufl.inner(g * v_f + (1 - g) * v_s, ufl.grad(new.lam))
                   + ufl.inner(flux, ufl.grad(q))) * dx
         else:

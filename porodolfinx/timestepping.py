@@ -66,11 +66,14 @@ class TimeStepper:
         self.cfg = cfg
         self.msh = msh
         self.comm = msh.comm
-        k = cfg.fem.label_degree
+        k = cfg.fem.degree
         cell = msh.ufl_cell()
         label = ufl.VectorElement("Lagrange", cell, k)
-        velocity = ufl.VectorElement("Lagrange", cell, k + 2)
-        multiplier = ufl.FiniteElement("Lagrange", cell, k + 1)
+        velocity = ufl.VectorElement("Lagrange", cell, k)
+        # mu: Taylor-Hood with the velocities; p of the compressible model is only projected
+        # (no inf-sup condition), so it takes the labels' degree
+        doubly = cfg.model.kind == "doubly_incompressible"
+        multiplier = ufl.FiniteElement("Lagrange", cell, k - 1 if doubly else k)
         self.W = fem.FunctionSpace(msh, ufl.MixedElement([label, label, velocity, velocity, multiplier]))
         self.collapsed = [self.W.sub(i).collapse() for i in range(len(FIELD_NAMES))]
 
