@@ -1,8 +1,9 @@
-"""Regression: coarse reduced-solver outputs against stored values.
+"""Regression: coarse outputs of the 1D solvers against stored values.
 
 The tolerance (1e-8 relative) is far below the discretisation error of these coarse
-runs (about 1e-3 at 64 points), so any change of results is noticed and must be
-explained. Regenerate with ``/usr/bin/python3 tests/data/regenerate_reduced.py``.
+runs (1e-3 to 1e-2), so any change of results is noticed and must be explained.
+Regenerate with ``/usr/bin/python3 tests/data/regenerate.py``. The FEniCSx cases
+run distributed under ``mpirun -n 2`` and must still match the serial data.
 """
 
 import sys
@@ -11,21 +12,20 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from porodolfinx.reduced1d import solve_reduced
-
 sys.path.insert(0, str(Path(__file__).parent / "data"))
-from regenerate_reduced import CASES, HERE, case_config  # noqa: E402
+from regenerate import FEM_CASES, HERE, REDUCED_CASES, solve  # noqa: E402
 
 RTOL = 1e-8
 
 
-@pytest.mark.parametrize("name", CASES)
-def test_reduced_solver_reproduces_stored_outputs(name):
+@pytest.mark.parametrize("name", [*REDUCED_CASES, *FEM_CASES])
+def test_reproduces_stored_outputs(name, comm):
+    x, t, fields, series = solve(name, comm)
+    if comm.rank != 0:  # FEniCSx profiles are gathered on rank 0
+        return
     stored = np.load(HERE / f"{name}.npz")
-    sol = solve_reduced(case_config(name), progress=False)
-    assert np.array_equal(sol.x, stored["x"]) and np.allclose(sol.t, stored["t"], rtol=0, atol=1e-14)
-    for key, new in (("xi", sol.xi), ("phi", sol.phi), ("M_s", sol.timeseries["M_s"]),
-                     ("M_f", sol.timeseries["M_f"]), ("E", sol.timeseries["E"])):
+    assert np.array_equal(x, stored["x"]) and np.allclose(t, stored["t"], rtol=0, atol=1e-14)
+    for key, new in {**fields, **series}.items():
         scale = np.abs(stored[key]).max()
         assert scale > 0, key
         assert np.abs(new - stored[key]).max() <= RTOL * scale, key
