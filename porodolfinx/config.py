@@ -67,7 +67,8 @@ class ModelConfig:
     alpha:  matrix stiffness in the potential `_sp_potential_0`, alpha > 0.
     beta:   pore-volume stiffness in `_sp_potential_0`, beta >= 0; in the doubly
             incompressible model its term vanishes identically (`pot_incompressible`).
-    shear:  shear modulus of the frame-indifferent 2D/3D potential (no effect in 1D).
+    shear:  shear modulus of the frame-indifferent 2D/3D potential (no effect in 1D; a 2D/3D
+            body strained along one axis reproduces the 1D model exactly only with shear = 0).
     friction: "constant" (K) or "kozeny_carman" (K (1-g)^2 g0 / ((1-g0)^2 g), equal to K
             at g = g0; FEniCSx solvers only).
     """
@@ -86,7 +87,7 @@ class ModelConfig:
         _require_finite("model", self)
         _require_choice("model", "kind", self.kind, MODEL_KINDS)
         _require_choice("model", "friction", self.friction, FRICTION_KINDS)
-        _require(self.shear > 0.0, "model", "shear", self.shear, "must be > 0")
+        _require(self.shear >= 0.0, "model", "shear", self.shear, "must be >= 0")
         _require(0.0 < self.g0 < 1.0, "model", "g0", self.g0, "must satisfy 0 < g0 < 1")
         _require(self.rho_f > 0.0, "model", "rho_f", self.rho_f, "must be > 0")
         _require(self.rho_s0 > 0.0, "model", "rho_s0", self.rho_s0, "must be > 0")
@@ -118,17 +119,33 @@ class MuscleConfig:
         _require(self.T > 0.0, "muscle", "T", self.T, "must be > 0")
 
 
+CELL_KINDS = ("simplex", "tensor")
+
+
 @dataclasses.dataclass(frozen=True)
 class DomainConfig:
-    """Periodic interval [-L, L) with ``cells`` grid points / mesh cells."""
+    """Periodic interval [-L, L) with ``cells`` grid points / mesh cells.
+
+    The FEniCSx solver can extrude it into a periodic strip (dim 2) or slab (dim 3) of
+    transverse size ``width`` with ``cross_cells`` cells across, made of ``cell``
+    "simplex" (triangles/tetrahedra) or "tensor" (quadrilaterals/hexahedra) cells.
+    """
 
     L: float = 10.0
     cells: int = 256
+    dim: int = 1
+    cell: str = "simplex"
+    width: float = 1.0
+    cross_cells: int = 2
 
     def __post_init__(self):
         _require_finite("domain", self)
         _require(self.L > 0.0, "domain", "L", self.L, "must be > 0")
         _require(self.cells >= 8, "domain", "cells", self.cells, "must be an integer >= 8")
+        _require(self.dim in (1, 2, 3), "domain", "dim", self.dim, "must be 1, 2 or 3")
+        _require_choice("domain", "cell", self.cell, CELL_KINDS)
+        _require(self.width > 0.0, "domain", "width", self.width, "must be > 0")
+        _require(self.cross_cells >= 2, "domain", "cross_cells", self.cross_cells, "must be an integer >= 2")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -240,7 +257,7 @@ class SolverConfig:
     PETSc options prefix ``prefix`` (e.g. from the command line).
     """
 
-    atol: float = 1e-14
+    atol: float = 1e-16
     rtol: float = 1e-13
     max_iterations: int = 20
     linear_solver: str = "mumps"

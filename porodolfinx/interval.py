@@ -2,7 +2,10 @@
 
 Reads the same configuration as the reduced solver and returns the same outputs
 (profiles at the mesh vertices, which are the reduced solver's grid points, and the
-shared time series), so the two can be compared directly.
+shared time series), so the two can be compared directly. The same driver runs a
+periodic strip (2D) or slab (3D) with data independent of the transverse coordinates,
+the dimension check of the one code path: its profiles are taken along the x axis and
+its integrals are per unit transverse area.
 """
 
 from __future__ import annotations
@@ -39,10 +42,11 @@ class FemSolution1D:
 
 
 class VertexSampler:
-    """Values of the fields at the mesh vertices, gathered and sorted on rank 0.
+    """Values of the fields at the mesh vertices on the x axis, gathered and sorted on rank 0.
 
     A Lagrange field's vertex values are its dofs there, read straight from the state
     array through the sub-space dof maps (collapsing the MPC state segfaults under MPI).
+    In 2D/3D the line sampled is the one through the origin (y = z = 0).
     """
 
     def __init__(self, stepper: TimeStepper, L: float, h: float):
@@ -53,10 +57,12 @@ class VertexSampler:
         for field in range(len(stepper.collapsed)):
             sub = W.sub(field)
             space, dofs = (sub.sub(0) if sub.num_sub_spaces else sub).collapse()
-            x = space.tabulate_dof_coordinates()[:, 0]
+            coords = space.tabulate_dof_coordinates()
+            x = coords[:, 0]
             dofs = np.asarray(dofs)
             at_vertex = np.isclose((x + L) / h, np.round((x + L) / h), rtol=0, atol=1e-8)
-            keep = at_vertex & (x < L - 1e-9 * L) & (dofs < owned_W)  # x = L is the image of x = -L
+            on_axis = np.all(np.isclose(coords[:, 1:], 0.0, atol=1e-12), axis=1)
+            keep = at_vertex & on_axis & (x < L - 1e-9 * L) & (dofs < owned_W)  # x = L: image of x = -L
             self.indices[field] = dofs[keep]
             gathered = stepper.comm.gather(x[keep], root=0)
             if stepper.comm.rank == 0:
@@ -71,28 +77,60 @@ class VertexSampler:
         return None
 
 
-def interval_stepper(cfg: Config, comm: MPI.Comm = MPI.COMM_WORLD) -> TimeStepper:
-    """A :class:`TimeStepper` on the periodic interval, with the configured initial state."""
-    L, n = cfg.domain.L, cfg.domain.cells
-    msh = mesh.create_interval(comm, n, [-L, L])
+def periodic_box_mesh(cfg: Config, comm: MPI.Comm):
+    """[-L, L] x [0, width]^(dim-1), ``cells`` along x and ``cross_cells`` across."""
+    d = cfg.domain
+    if d.dim == 1:
+        return mesh.create_interval(comm, d.cells, [-d.L, d.L])
+    tensor = d.cell == "tensor"
+    if d.dim == 2:
+        kind = mesh.CellType.quadrilateral if tensor else mesh.CellType.triangle
+        return mesh.create_rectangle(comm, [np.array([-d.L, 0.0]), np.array([d.L, d.width])],
+                                     [d.cells, d.cross_cells], kind)
+    kind = mesh.CellType.hexahedron if tensor else mesh.CellType.tetrahedron
+    return mesh.create_box(comm, [np.array([-d.L, 0.0, 0.0]), np.array([d.L, d.width, d.width])],
+                           [d.cells, d.cross_cells, d.cross_cells], kind)
+
+
+def periodic_box_map(cfg: Config):
+    """(slave indicator, master relation) of the box periodic in every direction.
+
+    One map for all directions, so a corner maps straight to the master corner, which
+    is no slave itself (dolfinx_mpc does not chain constraints)."""
+    d = cfg.domain
+    upper = np.array([d.L] + [d.width] * (d.dim - 1))
+    length = np.array([2 * d.L] + [d.width] * (d.dim - 1))
 
     def slave(x):
-        return np.isclose(x[0], L)
+        return np.any([np.isclose(x[i], upper[i]) for i in range(d.dim)], axis=0)
 
     def master(x):
         out = x.copy()
-        out[0] = x[0] - 2 * L
+        for i in range(d.dim):
+            out[i] = np.where(np.isclose(x[i], upper[i]), x[i] - length[i], x[i])
         return out
 
-    stepper = TimeStepper(cfg, msh, [(slave, master)], pin_point=[0.0])
+    return slave, master
+
+
+def interval_stepper(cfg: Config, comm: MPI.Comm = MPI.COMM_WORLD, fibre_direction=None) -> TimeStepper:
+    """A :class:`TimeStepper` on the periodic box (an interval in 1D), with the configured initial state.
+
+    The initial label displacement depends on x only: xi = (xi_1(x), 0, ...).
+    """
+    L, dim = cfg.domain.L, cfg.domain.dim
+    msh = periodic_box_mesh(cfg, comm)
+    stepper = TimeStepper(cfg, msh, [periodic_box_map(cfg)], pin_point=[0.0] * dim, fibre_direction=fibre_direction)
     ic, g0 = cfg.initial, cfg.model.g0
     if ic.kind != "rest":
-        if ic.kind == "gaussian":
-            def xi0(x):
-                return ic.amplitude * np.exp(-(x[:1] / ic.width) ** 2)
-        else:
-            def xi0(x):
-                return ic.amplitude * np.cos(np.pi * ic.mode * x[:1] / L)
+        def profile(x):
+            if ic.kind == "gaussian":
+                return ic.amplitude * np.exp(-(x[0] / ic.width) ** 2)
+            return ic.amplitude * np.cos(np.pi * ic.mode * x[0] / L)
+
+        def xi0(x):
+            return np.vstack([profile(x)] + [np.zeros_like(x[0])] * (dim - 1))
+
         stepper.set_initial(0, xi0)
         if cfg.model.kind == "doubly_incompressible":  # (1-g0) X + g0 Y = x at t = 0
             stepper.set_initial(1, lambda x: -(1 - g0) / g0 * xi0(x))
@@ -138,6 +176,10 @@ def solve_interval(cfg: Config, comm: MPI.Comm = MPI.COMM_WORLD, progress: bool 
                                f"(|F| {report.residual:.1e})")
     line.update(stepper.t, f"{message}, {newton_total} Newton iterations", force=True)
     series = {key: np.array([r[key] for r in rows]) for key in rows[0]}
+    area = cfg.domain.width ** (cfg.domain.dim - 1)  # integrals per unit transverse area
+    for key in series:
+        if key.startswith(("M_", "M", "E", "dissipation", "muscle_power", "work_")) and key != "t":
+            series[key] = series[key] / area
     series["energy_residual"] = series["E"] - series["E"][0] + series["work_dissipated"] - series["work_muscle"]
     if "D_min" in series:
         series["D_mean"] = 0.5 * (series["D_min"] + series["D_max"])

@@ -35,6 +35,8 @@ class PaperPotential:
     modulus of volume changes of the matrix, shear its shear modulus, beta the stiffness
     of the pore volume. For the doubly incompressible model (1-g) = (1-g0) det H holds
     identically, so the beta term and p vanish (`pot_incompressible`, `p_sigma_incompressible`).
+    Under uniaxial strain in 2D/3D the shear term is shear/2 (X_x + 1/X_x - 2) (2D): such a
+    body reproduces the 1D model exactly only with shear = 0.
     """
 
     alpha: float = 1.0
@@ -43,11 +45,11 @@ class PaperPotential:
     g0: float = 0.5
 
     def __post_init__(self):
-        for name in ("alpha", "shear"):
-            if not getattr(self, name) > 0:
-                raise PotentialError(f"[potential] {name} = {getattr(self, name)!r}: must be > 0")
-        if not self.beta >= 0:
-            raise PotentialError(f"[potential] beta = {self.beta!r}: must be >= 0")
+        if not self.alpha > 0:
+            raise PotentialError(f"[potential] alpha = {self.alpha!r}: must be > 0")
+        for name in ("beta", "shear"):
+            if not getattr(self, name) >= 0:
+                raise PotentialError(f"[potential] {name} = {getattr(self, name)!r}: must be >= 0")
         if not 0 < self.g0 < 1:
             raise PotentialError(f"[potential] g0 = {self.g0!r}: must satisfy 0 < g0 < 1")
 
