@@ -25,7 +25,7 @@ from pathlib import Path
 MODEL_KINDS = ("compressible_matrix", "doubly_incompressible")
 FRICTION_KINDS = ("constant", "kozeny_carman")
 LINEAR_SOLVERS = ("mumps", "petsc_options")
-MUSCLE_KINDS = ("pulse", "travelling", "none")
+MUSCLE_KINDS = ("pulse", "travelling", "patch", "none")
 INITIAL_KINDS = ("rest", "gaussian", "mode")
 DERIVATIVE_KINDS = ("central", "spectral")
 INTEGRATORS = ("LSODA", "DOP853", "RK45", "BDF", "Radau")
@@ -102,8 +102,11 @@ class MuscleConfig:
 
     kind "pulse" (`s_eq_sims`):       s = S0 exp(-t/T - X^2/W^2)
     kind "travelling" (`prescribed_S`): s = S0 exp(-(X - U t)_per^2 / W^2)
+    kind "patch" (2D/3D FEniCSx):    s = S0 exp(-t/T - |X - c|^2/W^2), c the box centre
     kind "none":                      s = 0
     S0 amplitude (units of the elastic modulus), W width, T decay time, U speed.
+    In 2D/3D the stress acts along the fibre a0 = (cos fibre_angle, sin fibre_angle, 0)
+    (degrees) pushed forward by the deformation; in 1D the fibre is the axis.
     """
 
     kind: str = "pulse"
@@ -111,6 +114,7 @@ class MuscleConfig:
     W: float = 1.0
     T: float = 1.0
     U: float = 0.5
+    fibre_angle: float = 0.0
 
     def __post_init__(self):
         _require_finite("muscle", self)
@@ -303,6 +307,9 @@ class Config:
     def __post_init__(self):
         _require(self.output.interval <= self.time.t_end, "output", "interval", self.output.interval,
                  f"must be <= [time] t_end = {self.time.t_end!r}")
+        if self.muscle.kind == "patch":
+            _require(self.domain.dim >= 2, "muscle", "kind", self.muscle.kind,
+                     "'patch' needs a 2D or 3D domain ([domain] dim = 2 or 3)")
         if self.initial.kind == "mode":
             _require(2 * self.initial.mode < self.domain.cells, "initial", "mode", self.initial.mode,
                      f"must be < cells/2 = {self.domain.cells // 2} to be resolved")

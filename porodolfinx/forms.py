@@ -31,7 +31,7 @@ import ufl
 from .config import Config
 from .friction import friction_law
 from .kinematics import LabelKinematics
-from .muscle import LabelTension, fibre_stress
+from .muscle import LabelTension, fibre_direction, fibre_stress
 from .potentials import PaperPotential, stress_and_pressure
 
 
@@ -59,7 +59,7 @@ class Fields:
 class PorousModel:
     """Constitutive relations and weak forms of one configured model on a mesh."""
 
-    def __init__(self, cfg: Config, msh, dt, fibre_direction=None):
+    def __init__(self, cfg: Config, msh, dt):
         m = cfg.model
         self.cfg = cfg
         self.msh = msh
@@ -67,9 +67,9 @@ class PorousModel:
         self.g0, self.rho_f, self.rho_s0 = m.g0, m.rho_f, m.rho_s0
         self.friction = friction_law(m)
         self.potential = PaperPotential(alpha=m.alpha, beta=m.beta, shear=m.shear, g0=m.g0)
-        self.tension = LabelTension(cfg.muscle, cfg.domain.L, msh)
+        self.tension = LabelTension(cfg.muscle, cfg.domain, msh)
         self.dim = msh.geometry.dim
-        self.fibre = fibre_direction if fibre_direction is not None else ufl.unit_vector(0, self.dim)
+        self.fibre = fibre_direction(cfg.muscle, self.dim)
         self.dt = dt
         k = cfg.fem.degree
         degree = cfg.fem.quadrature_degree or 4 * k
@@ -145,6 +145,12 @@ class PorousModel:
         fluid = self.rho_f * self.porosity(f) * f.u_f
         solid = self.solid_density(f) * f.u_s
         return [fluid[i] * self.dx for i in range(self.dim)], [solid[i] * self.dx for i in range(self.dim)]
+
+    def momentum_scale_form(self, w):
+        """int rho_f g |u_f| + rho_s |u_s|: the gross momentum, a scale for conservation checks."""
+        f = Fields.of(w)
+        speed = lambda u: ufl.sqrt(ufl.inner(u, u) + 1e-300)  # noqa: E731  (smooth at rest)
+        return (self.rho_f * self.porosity(f) * speed(f.u_f) + self.solid_density(f) * speed(f.u_s)) * self.dx
 
     def energy_form(self, w):
         """E = int 1/2 rho_f g |u_f|^2 + 1/2 rho_s |u_s|^2 + V (`diss_energy`)."""

@@ -113,14 +113,14 @@ def periodic_box_map(cfg: Config):
     return slave, master
 
 
-def interval_stepper(cfg: Config, comm: MPI.Comm = MPI.COMM_WORLD, fibre_direction=None) -> TimeStepper:
+def interval_stepper(cfg: Config, comm: MPI.Comm = MPI.COMM_WORLD) -> TimeStepper:
     """A :class:`TimeStepper` on the periodic box (an interval in 1D), with the configured initial state.
 
     The initial label displacement depends on x only: xi = (xi_1(x), 0, ...).
     """
     L, dim = cfg.domain.L, cfg.domain.dim
     msh = periodic_box_mesh(cfg, comm)
-    stepper = TimeStepper(cfg, msh, [periodic_box_map(cfg)], pin_point=[0.0] * dim, fibre_direction=fibre_direction)
+    stepper = TimeStepper(cfg, msh, [periodic_box_map(cfg)], pin_point=[0.0] * dim)
     ic, g0 = cfg.initial, cfg.model.g0
     if ic.kind != "rest":
         def profile(x):

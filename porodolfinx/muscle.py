@@ -89,22 +89,26 @@ class LabelTension:
     """The ``[muscle]`` protocols as UFL expressions T(t, X) of the label X (FEniCSx solvers).
 
     The 1D protocols act on the first label coordinate X_1 of the periodic interval
-    [-L, L); periodicity is built from the periodic images k = -1, 0, 1 (the reduced
-    solver takes the nearest image; the others add exp(-L^2/W^2)-small terms). Time
-    enters through constants refreshed by :meth:`update`.
+    [-L, L); "patch" is a Gaussian around the centre of the periodic box
+    [-L, L] x [0, width]^(d-1). Periodicity is built from the periodic images
+    k = -1, 0, 1 in each direction (the reduced solver takes the nearest image; the others
+    add exp(-L^2/W^2)-small terms). Time enters through constants refreshed by :meth:`update`.
     """
 
-    def __init__(self, cfg: MuscleConfig, L: float, msh):
+    def __init__(self, cfg: MuscleConfig, domain, msh):
         from dolfinx import fem
 
-        self.cfg, self.L = cfg, L
+        self.cfg, self.L = cfg, domain.L
+        dim = msh.geometry.dim
+        self.periods = [2 * domain.L] + [domain.width] * (dim - 1)
+        self.box_centre = [0.0] + [0.5 * domain.width] * (dim - 1)
         self.amplitude = fem.Constant(msh, 0.0)
         self.centre = fem.Constant(msh, 0.0)
         self.update(0.0)
 
     def update(self, t: float) -> None:
         cfg = self.cfg
-        if cfg.kind == "pulse":
+        if cfg.kind in ("pulse", "patch"):
             self.amplitude.value = cfg.S0 * np.exp(-t / cfg.T)
             self.centre.value = 0.0
         elif cfg.kind == "travelling":
@@ -115,8 +119,27 @@ class LabelTension:
             self.amplitude.value = 0.0
 
     def expression(self, X):
+        import itertools
+
         import ufl
 
         W, L = self.cfg.W, self.L
-        images = sum(ufl.exp(-((X[0] - self.centre - 2 * L * k) / W) ** 2) for k in (-1, 0, 1))
-        return self.amplitude * images
+        if self.cfg.kind != "patch":
+            images = sum(ufl.exp(-((X[0] - self.centre - 2 * L * k) / W) ** 2) for k in (-1, 0, 1))
+            return self.amplitude * images
+        total = 0
+        for shift in itertools.product((-1, 0, 1), repeat=len(self.periods)):
+            distance2 = sum((X[i] - self.box_centre[i] - k * p) ** 2
+                            for i, (k, p) in enumerate(zip(shift, self.periods)))
+            total = total + ufl.exp(-distance2 / W ** 2)
+        return self.amplitude * total
+
+
+def fibre_direction(cfg: MuscleConfig, dim: int):
+    """The reference fibre a0 (a unit UFL vector): the axis in 1D, fibre_angle in the x-y plane otherwise."""
+    import ufl
+
+    if dim == 1:
+        return ufl.unit_vector(0, 1)
+    angle = np.deg2rad(cfg.fibre_angle)
+    return ufl.as_vector([np.cos(angle), np.sin(angle)] + [0.0] * (dim - 2))

@@ -23,6 +23,7 @@ from .config import Config, ConfigError
 from .forms import PorousModel
 
 FIELD_NAMES = ("xi", "phi", "u_f", "u_s", "lam")
+ROUND_OFF_RESIDUAL = 1e-12  # below this, a stalled Newton residual counts as converged
 
 
 class SolverError(RuntimeError):
@@ -62,7 +63,7 @@ class TimeStepper:
     point where the multiplier mu (defined up to a constant) is set to zero.
     """
 
-    def __init__(self, cfg: Config, msh, periodic, pin_point, fibre_direction=None):
+    def __init__(self, cfg: Config, msh, periodic, pin_point):
         self.cfg = cfg
         self.msh = msh
         self.comm = msh.comm
@@ -103,7 +104,7 @@ class TimeStepper:
         self.w = fem.Function(V, name="state")
         self.w_old = fem.Function(V, name="previous_state")
         self.dt = fem.Constant(msh, PETSc.ScalarType(cfg.time.dt))
-        self.model = PorousModel(cfg, msh, self.dt, fibre_direction)
+        self.model = PorousModel(cfg, msh, self.dt)
         residual = self.model.residual(self.w, self.w_old)
         self.F = fem.form(residual)
         self.J = fem.form(ufl.derivative(residual, self.w, ufl.TrialFunction(V)))
@@ -136,6 +137,7 @@ class TimeStepper:
         self._M_f = [fem.form(a) for a in fluid]
         self._M_s = [fem.form(a) for a in solid]
         self._E = fem.form(m.energy_form(self.w))
+        self._M_scale = fem.form(m.momentum_scale_form(self.w))
         self._rates = [fem.form(a) for a in m.rate_forms(self.w)]
         self._rates_mid = [fem.form(a) for a in m.rate_forms(self.w, self.w_old)]
 
@@ -147,9 +149,9 @@ class TimeStepper:
         M_s = np.array([self._integral(f) for f in self._M_s])
         dissipation, power = (self._integral(f) for f in self._rates)
         out = dict(t=self.t, M_s=M_s[0], M_f=M_f[0], M=M_s[0] + M_f[0], E=self._integral(self._E),
-                   dissipation=dissipation, muscle_power=power)
-        for i in range(1, len(M_f)):
-            out[f"M_s_{i}"], out[f"M_f_{i}"] = M_s[i], M_f[i]
+                   dissipation=dissipation, muscle_power=power, M_gross=self._integral(self._M_scale))
+        for i in range(1, len(M_f)):  # further components: M_s_1, M_f_1, M_1 (y), ...
+            out[f"M_s_{i}"], out[f"M_f_{i}"], out[f"M_{i}"] = M_s[i], M_f[i], M_s[i] + M_f[i]
         if self.cfg.model.kind == "doubly_incompressible":
             D = (1 - self.cfg.model.g0) * self.owned_values(0) + self.cfg.model.g0 * self.owned_values(1)
             lo = self.comm.allreduce(D.min() if D.size else np.inf, op=MPI.MIN)
@@ -203,6 +205,10 @@ class TimeStepper:
             if not math.isfinite(residual):
                 raise SolverError(f"Newton: residual is {residual} at iteration {it}")
             if residual <= cfg.atol:
+                return NewtonReport(it, residual, linear_its)
+            if it >= 2 and residual <= ROUND_OFF_RESIDUAL and residual > 0.1 * history[-2]:
+                # Newton converges quadratically: a step that no longer gains a factor 10 on
+                # an already tiny residual has reached the round-off floor
                 return NewtonReport(it, residual, linear_its)
             if it == cfg.max_iterations:
                 break

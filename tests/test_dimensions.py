@@ -37,3 +37,23 @@ def test_shear_changes_the_strip_but_not_the_1d_model(comm):
     if comm.rank == 0:
         assert np.abs(one.xi - one_no_shear.xi).max() <= 1e-12 * np.abs(one.xi).max()  # tr(b_iso) - 1 = 0 in 1D
         assert np.abs(two.xi - one.xi).max() > 1e-3 * np.abs(one.xi).max()
+
+
+def test_2d_patch_conserves_momentum_and_closes_the_energy_balance(comm):
+    """Genuinely 2D: a Gaussian muscle patch with fibres at 45 degrees on a periodic square.
+
+    Momentum (both components) is exact; the energy balance closes to 1e-4 of the muscle
+    work (its convergence in 2D is not yet established at these short times: see README)."""
+    residuals = []
+    for cells, dt in ((8, 0.2), (16, 0.1)):
+        cfg = Config().replace(model=dict(kind="doubly_incompressible"),
+                               muscle=dict(kind="patch", S0=0.1, W=0.5, T=1.0, fibre_angle=45.0),
+                               domain=dict(L=2.0, cells=cells, dim=2, cell="simplex", width=4.0, cross_cells=cells),
+                               time=dict(t_end=0.4, dt=dt), output=dict(interval=0.2))
+        ts = solve_interval(cfg, comm, progress=False).timeseries
+        gross = ts["M_gross"].max()
+        assert gross > 1e-4
+        for key in ("M", "M_1"):  # both components of the total momentum
+            assert np.abs(ts[key]).max() <= 1e-10 * gross, key
+        residuals.append(np.abs(ts["energy_residual"]).max() / ts["work_muscle"].max())
+    assert max(residuals) < 1e-4, residuals
