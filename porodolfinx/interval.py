@@ -13,28 +13,21 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
-from dolfinx import fem, mesh
+from dolfinx import mesh
 from mpi4py import MPI
 
 from .config import Config
+from .output1d import Solution1D
 from .progress import ProgressLine
 from .timestepping import SolverError, TimeStepper, step_counts
 
 
 @dataclasses.dataclass
-class FemSolution1D:
-    """Outputs of a 1D FEniCSx run (complete on rank 0; arrays (len(t), len(x)))."""
+class FemSolution1D(Solution1D):
+    """Outputs of a 1D FEniCSx run, with the velocities (complete on rank 0)."""
 
-    x: np.ndarray
-    t: np.ndarray
-    xi: np.ndarray
-    phi: np.ndarray
-    u_s: np.ndarray
-    u_f: np.ndarray
-    timeseries: dict[str, np.ndarray]
-    completed: bool
-    message: str
-    steps: int
+    u_s: np.ndarray = None
+    u_f: np.ndarray = None
 
     @property
     def extra_profiles(self) -> dict[str, np.ndarray]:

@@ -2,11 +2,34 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
+
+import numpy as np
 
 from . import plotting
 from .config import Config
 from .io import write_profiles, write_resolved_config, write_timeseries
+
+
+@dataclasses.dataclass
+class Solution1D:
+    """What every 1D solver returns: profiles (len(t), len(x)) on sorted nodes x, time series,
+    and whether the run completed (else ``message`` says why it stopped)."""
+
+    x: np.ndarray
+    t: np.ndarray
+    xi: np.ndarray
+    phi: np.ndarray
+    timeseries: dict[str, np.ndarray]
+    completed: bool
+    message: str
+    steps: int
+
+    @property
+    def extra_profiles(self) -> dict[str, np.ndarray]:
+        """Solver-specific arrays written to profiles.npz besides x, t, xi, phi."""
+        return {}
 
 
 def write_1d_results(outdir: str | Path, cfg: Config, solution) -> list[Path]:

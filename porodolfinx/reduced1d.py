@@ -37,6 +37,7 @@ from scipy import integrate
 
 from .config import Config
 from .muscle import muscle_stress_1d
+from .output1d import Solution1D
 from .progress import ProgressLine
 
 
@@ -72,19 +73,11 @@ def output_times(t_end: float, interval: float) -> np.ndarray:
 
 
 @dataclasses.dataclass
-class ReducedSolution:
-    """Output of a reduced run; arrays have shape (len(t), len(x))."""
+class ReducedSolution(Solution1D):
+    """Output of a reduced run, with the label rates xi_t, phi_t."""
 
-    x: np.ndarray
-    t: np.ndarray
-    xi: np.ndarray
-    phi: np.ndarray
-    xi_t: np.ndarray
-    phi_t: np.ndarray
-    timeseries: dict[str, np.ndarray]
-    completed: bool
-    message: str
-    steps: int
+    xi_t: np.ndarray = None
+    phi_t: np.ndarray = None
 
     @property
     def extra_profiles(self) -> dict[str, np.ndarray]:

@@ -1,6 +1,5 @@
 """Configuration loading, the CLI and the shared 1D output files."""
 
-import os
 import subprocess
 import sys
 
@@ -11,7 +10,7 @@ from porodolfinx.cli import main
 from porodolfinx.config import Config, ConfigError, load_config
 from porodolfinx.io import read_timeseries
 
-from conftest import REPO
+from helpers import clean_env, write_shared
 
 SMALL_RUN = """
 [model]
@@ -63,9 +62,7 @@ def test_defaults_are_the_papers_pulse_case():
 def test_bad_config_is_refused_with_a_clear_message(name, shared_tmp_path, comm, capsys):
     text, words = BAD_CONFIGS[name]
     path = shared_tmp_path / "bad.toml"
-    if comm.rank == 0:
-        path.write_text(text)
-    comm.Barrier()
+    write_shared(comm, path, text)
     with pytest.raises(ConfigError) as err:
         load_config(path)
     for word in words:
@@ -87,11 +84,6 @@ def test_missing_config_file(capsys, comm):
         assert "does not exist" in capsys.readouterr().err
 
 
-def _clean_env():
-    """The environment of a separate CLI process: without mpirun's variables."""
-    env = {k: v for k, v in os.environ.items() if not k.startswith(("OMPI_", "PMIX_", "PRTE_"))}
-    env["PYTHONPATH"] = str(REPO) + os.pathsep + env.get("PYTHONPATH", "")
-    return env
 
 
 def test_cli_process_exit_status_and_no_traceback(tmp_path):
@@ -99,21 +91,19 @@ def test_cli_process_exit_status_and_no_traceback(tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text("[model]\nK = -1.0\n")
     proc = subprocess.run([sys.executable, "-m", "porodolfinx", "reduced1d", str(bad), "--output",
-                           str(tmp_path / "out")], capture_output=True, text=True, env=_clean_env(), cwd=tmp_path)
+                           str(tmp_path / "out")], capture_output=True, text=True, env=clean_env(), cwd=tmp_path)
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr
     assert proc.stderr.strip() == "porodolfinx: error: [model] K = -1.0: must be >= 0"
     assert not (tmp_path / "out").exists()
     help_proc = subprocess.run([sys.executable, "-m", "porodolfinx", "--help"], capture_output=True, text=True,
-                               env=_clean_env())
+                               env=clean_env())
     assert help_proc.returncode == 0 and "reduced1d" in help_proc.stdout
 
 
 def test_reduced1d_writes_the_shared_1d_outputs(shared_tmp_path, comm):
     cfg_path = shared_tmp_path / "run.toml"
-    if comm.rank == 0:
-        cfg_path.write_text(SMALL_RUN)
-    comm.Barrier()
+    write_shared(comm, cfg_path, SMALL_RUN)
     outdir = shared_tmp_path / "out"
     assert main(["reduced1d", str(cfg_path), "--output", str(outdir), "--quiet"]) == 0
     comm.Barrier()

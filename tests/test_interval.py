@@ -3,7 +3,6 @@
 Collective: under ``mpirun -n 2`` the mesh is distributed over both ranks.
 """
 
-import os
 import subprocess
 import sys
 
@@ -16,8 +15,7 @@ from porodolfinx.config import Config
 from porodolfinx.interval import solve_interval
 from porodolfinx.reduced1d import solve_reduced
 
-from conftest import REPO
-from helpers import observed_orders
+from helpers import clean_env, observed_orders, write_shared
 
 MODELS = ["compressible_matrix", "doubly_incompressible"]
 WAVES = {"compressible_matrix": dict(kind="travelling", S0=0.05, U=0.5),
@@ -110,10 +108,6 @@ def test_compressible_energy_residual_shrinks_with_refinement(comm):
     assert np.all(np.diff(np.log(residuals)) < np.log(0.35)), residuals  # at least ~1.5 orders per halving
 
 
-def _clean_env():
-    env = {k: v for k, v in os.environ.items() if not k.startswith(("OMPI_", "PMIX_", "PRTE_"))}
-    env.update(PYTHONPATH=str(REPO), OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
-    return env
 
 
 def test_two_ranks_equal_serial(shared_tmp_path, comm):
@@ -132,7 +126,7 @@ def test_two_ranks_equal_serial(shared_tmp_path, comm):
                             "U = 1.0\n[domain]\ncells = 48\n[time]\nt_end = 2.0\ndt = 0.1\n[output]\ninterval = 0.5\n")
         out = shared_tmp_path / "np2"
         proc = subprocess.run(["mpirun", "-n", "2", sys.executable, "-m", "porodolfinx", "run", str(cfg_path),
-                               "--output", str(out), "--quiet"], env=_clean_env(), capture_output=True, text=True)
+                               "--output", str(out), "--quiet"], env=clean_env(), capture_output=True, text=True)
         assert proc.returncode == 0, proc.stderr[-2000:]
         profiles = np.load(out / "profiles.npz")
         assert np.array_equal(profiles["x"], serial.x)
@@ -144,10 +138,9 @@ def test_two_ranks_equal_serial(shared_tmp_path, comm):
 
 def test_failed_newton_stops_with_reason_and_keeps_outputs(shared_tmp_path, comm, capsys):
     cfg_path = shared_tmp_path / "fail.toml"
-    if comm.rank == 0:  # one Newton iteration cannot reach atol = 1e-30
-        cfg_path.write_text("[domain]\ncells = 16\n[time]\nt_end = 1.0\ndt = 0.1\n[output]\ninterval = 0.1\n"
-                            "[solver]\natol = 1e-30\nrtol = 1e-30\nmax_iterations = 1\n")
-    comm.Barrier()
+    # one Newton iteration cannot reach atol = 1e-30
+    write_shared(comm, cfg_path, "[domain]\ncells = 16\n[time]\nt_end = 1.0\ndt = 0.1\n[output]\ninterval = 0.1\n"
+                 "[solver]\natol = 1e-30\nrtol = 1e-30\nmax_iterations = 1\n")
     out = shared_tmp_path / "fail"
     assert main(["run", str(cfg_path), "--output", str(out), "--quiet"]) == 1
     comm.Barrier()
@@ -168,9 +161,7 @@ def test_failed_newton_stops_with_reason_and_keeps_outputs(shared_tmp_path, comm
 ])
 def test_bad_fem_config(text, words, shared_tmp_path, comm, capsys):
     path = shared_tmp_path / "bad.toml"
-    if comm.rank == 0:
-        path.write_text(text)
-    comm.Barrier()
+    write_shared(comm, path, text)
     out = shared_tmp_path / "out"
     assert main(["run", str(path), "--output", str(out), "--quiet"]) == 2
     if comm.rank == 0:
