@@ -154,16 +154,29 @@ class DomainConfig:
 
 @dataclasses.dataclass(frozen=True)
 class TimeConfig:
-    """End time and the step of fixed-step solvers (dimensionless time)."""
+    """End time and time step (dimensionless time).
+
+    dt: the step of fixed-step solvers, the first step when ``adaptive``.
+    adaptive (FEniCSx): step doubling; a step is accepted when the Richardson estimate
+    |w(dt/2, dt/2) - w(dt)| / 3 <= tolerance |w|; rejected or failed steps are retried with
+    a smaller dt at most ``max_retries`` times, never below ``dt_min``.
+    """
 
     t_end: float = 20.0
     dt: float = 0.01
+    adaptive: bool = False
+    tolerance: float = 1e-5
+    dt_min: float = 1e-8
+    max_retries: int = 8
 
     def __post_init__(self):
         _require_finite("time", self)
         _require(self.t_end > 0.0, "time", "t_end", self.t_end, "must be > 0")
         _require(self.dt > 0.0, "time", "dt", self.dt, "must be > 0")
         _require(self.t_end >= self.dt, "time", "t_end", self.t_end, f"must be >= dt = {self.dt!r}")
+        _require(0.0 < self.tolerance < 1.0, "time", "tolerance", self.tolerance, "must satisfy 0 < tolerance < 1")
+        _require(0.0 < self.dt_min <= self.dt, "time", "dt_min", self.dt_min, f"must satisfy 0 < dt_min <= dt = {self.dt!r}")
+        _require(self.max_retries >= 1, "time", "max_retries", self.max_retries, "must be an integer >= 1")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -337,6 +350,9 @@ def _coerce(section: str, key: str, value, annotation: str):
     if annotation == "int":
         ok = isinstance(value, int) and not isinstance(value, bool)
         _require(ok, section, key, value, "must be an integer")
+        return value
+    if annotation == "bool":
+        _require(isinstance(value, bool), section, key, value, "must be true or false")
         return value
     if annotation == "str":
         _require(isinstance(value, str), section, key, value, "must be a string")

@@ -19,7 +19,8 @@ from mpi4py import MPI
 from .config import Config
 from .output1d import Solution1D
 from .progress import ProgressLine
-from .timestepping import SolverError, TimeStepper, step_counts
+from .reduced1d import output_times
+from .timestepping import SolverError, TimeStepper, adaptive_advance, step_counts
 
 
 @dataclasses.dataclass
@@ -140,18 +141,44 @@ def solve_interval(cfg: Config, comm: MPI.Comm = MPI.COMM_WORLD, progress: bool 
     work_dissipated = work_muscle = 0.0
     newton_total = 0
 
-    def record(newton_its: int):
+    def record(newton_its: int, dt: float, rejected_steps: int = 0):
         row = stepper.diagnostics()
-        row.update(work_dissipated=work_dissipated, work_muscle=work_muscle, newton_iterations=newton_its)
+        row.update(work_dissipated=work_dissipated, work_muscle=work_muscle, newton_iterations=newton_its, dt=dt,
+                   rejected_steps=rejected_steps)
         rows.append(row)
         for i, name in ((0, "xi"), (1, "phi"), (3, "u_s"), (2, "u_f")):
             values = sampler(i)
             if root:
                 profiles[name].append(values)
 
-    record(0)
+    record(0, cfg.time.dt)
     line = ProgressLine(f"run {cfg.model.kind}", cfg.time.t_end, enabled=progress and root)
     completed, message = True, "completed"
+    if cfg.time.adaptive:
+        dt, rejected = cfg.time.dt, 0
+        for target in output_times(cfg.time.t_end, cfg.output.interval)[1:]:
+            while stepper.t < target - 1e-12 * max(1.0, target):
+                limit = target - stepper.t
+                try:
+                    step = adaptive_advance(stepper, dt, limit)
+                except SolverError as err:
+                    completed = False
+                    message = (f"stopped at t = {stepper.t:.6g}: {err}; outputs up to t = {rows[-1]['t']:.6g} kept")
+                    break
+                if step.dt >= limit * (1 - 1e-12):
+                    stepper.t = target  # land exactly on the output time; keep the proposed dt
+                else:
+                    dt = step.dt_next
+                rejected += step.rejected
+                newton_total += step.newton_iterations
+                work_dissipated += step.work_dissipated
+                work_muscle += step.work_muscle
+                line.update(stepper.t, f"adaptive dt {step.dt:.3g}, Newton {step.newton_iterations}, "
+                                       f"{rejected} rejected")
+            if not completed:
+                break
+            record(step.newton_iterations, step.dt, rejected)
+        steps = 0  # the fixed-step loop below does nothing
     for n in range(1, steps + 1):
         try:
             report = stepper.step()
@@ -164,7 +191,7 @@ def solve_interval(cfg: Config, comm: MPI.Comm = MPI.COMM_WORLD, progress: bool 
         work_dissipated += cfg.time.dt * dissipation
         work_muscle += cfg.time.dt * power
         if n % every == 0 or n == steps:
-            record(report.iterations)
+            record(report.iterations, cfg.time.dt)
         line.update(stepper.t, f"step {n}/{steps}, dt {cfg.time.dt:.3g}, Newton {report.iterations} "
                                f"(|F| {report.residual:.1e})")
     line.update(stepper.t, f"{message}, {newton_total} Newton iterations", force=True)

@@ -46,6 +46,8 @@ def petsc_options(cfg: Config) -> dict[str, str]:
 
 def step_counts(cfg: Config) -> tuple[int, int]:
     """(number of steps, steps between outputs); t_end and the output interval must be multiples of dt."""
+    if cfg.time.adaptive:  # steps land on the output times by construction
+        return 0, 0
     dt = cfg.time.dt
     steps, every = cfg.time.t_end / dt, cfg.output.interval / dt
     for key, section, ratio in (("t_end", "time", steps), ("interval", "output", every)):
@@ -180,6 +182,27 @@ class TimeStepper:
         self.mpc.backsubstitution(self.w.vector)
         self.w.x.scatter_forward()
 
+    def snapshot(self):
+        return self.w.x.array.copy(), self.t, self.step_index
+
+    def restore(self, snap) -> None:
+        array, self.t, self.step_index = snap
+        self.w.x.array[:] = array
+
+    def set_dt(self, dt: float) -> None:
+        self.dt.value = dt
+
+    def differential_norm(self, array) -> float:
+        """Global 2-norm over the owned dofs of the labels and velocities. The multiplier is
+        left out: it is algebraic and lives at the step midpoint, so one step and two half
+        steps place it at different times."""
+        if not hasattr(self, "_differential_dofs"):
+            owned = self.W.dofmap.index_map.size_local * self.W.dofmap.index_map_bs
+            dofs = np.concatenate([np.asarray(self.collapsed[i][1]) for i in range(4)])
+            self._differential_dofs = np.sort(dofs[dofs < owned])
+        local = array[self._differential_dofs]
+        return math.sqrt(self.comm.allreduce(float(np.dot(local, local)), op=MPI.SUM))
+
     # -- one step ------------------------------------------------------------------
     def step(self) -> NewtonReport:
         """Advance by dt; raises :class:`SolverError` (state left at the last good step) on failure."""
@@ -234,3 +257,56 @@ class TimeStepper:
         self.b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
         fem.petsc.set_bc(self.b, self.bcs, self.w.vector, -1.0)
         return self.b.norm()
+
+
+@dataclasses.dataclass
+class AdaptiveStep:
+    dt: float  # the step taken
+    dt_next: float  # the proposed next step
+    newton_iterations: int
+    work_dissipated: float
+    work_muscle: float
+    rejected: int
+
+
+def adaptive_advance(stepper: TimeStepper, dt: float, dt_limit: float) -> AdaptiveStep:
+    """One accepted step by step doubling (implicit midpoint is second order, so the
+    Richardson estimate of the error of the two half steps is their difference from the
+    full step over 3). Raises :class:`SolverError` after ``max_retries`` rejections."""
+    time_cfg = stepper.cfg.time
+    start = stepper.snapshot()
+    rejected = 0
+    dt = min(dt, dt_limit)
+    for _ in range(time_cfg.max_retries + 1):
+        if dt < time_cfg.dt_min:
+            break
+        try:
+            stepper.set_dt(dt)
+            full = stepper.step()
+            w_full = stepper.w.x.array.copy()
+            stepper.restore(start)
+            stepper.set_dt(0.5 * dt)
+            first = stepper.step()
+            rates_1 = stepper.midpoint_rates()
+            second = stepper.step()
+            rates_2 = stepper.midpoint_rates()
+        except SolverError:
+            stepper.restore(start)
+            rejected += 1
+            dt *= 0.25
+            continue
+        error = stepper.differential_norm(stepper.w.x.array - w_full) / 3.0
+        scale = stepper.differential_norm(stepper.w.x.array) + np.finfo(float).eps
+        ratio = error / (time_cfg.tolerance * scale)
+        factor = 0.9 * max(ratio, 1e-10) ** (-1.0 / 3.0)
+        if ratio <= 1.0:
+            half = 0.5 * dt
+            return AdaptiveStep(dt=dt, dt_next=dt * min(2.0, factor),
+                                newton_iterations=full.iterations + first.iterations + second.iterations,
+                                work_dissipated=half * (rates_1[0] + rates_2[0]),
+                                work_muscle=half * (rates_1[1] + rates_2[1]), rejected=rejected)
+        stepper.restore(start)
+        rejected += 1
+        dt *= max(0.2, factor)
+    raise SolverError(f"adaptive step rejected or failed {rejected} times (dt = {dt:.3g}, dt_min = "
+                      f"{time_cfg.dt_min:.3g}, tolerance {time_cfg.tolerance:.1e})")

@@ -158,6 +158,9 @@ def test_failed_newton_stops_with_reason_and_keeps_outputs(shared_tmp_path, comm
     ("[solver]\nlinear_solver = 'umfpack'", ["[solver] linear_solver", "mumps"]),
     ("[model]\nfriction = 'darcy'", ["[model] friction", "kozeny_carman"]),
     ("[solver]\nprefix = 'bad prefix'", ["[solver] prefix", "ending in '_'"]),
+    ("[time]\nadaptive = 'yes'", ["[time] adaptive", "true or false"]),
+    ("[time]\nadaptive = true\ntolerance = 0.0", ["[time] tolerance", "0 < tolerance < 1"]),
+    ("[time]\ndt_min = 0.5", ["[time] dt_min", "dt_min <= dt"]),
 ])
 def test_bad_fem_config(text, words, shared_tmp_path, comm, capsys):
     path = shared_tmp_path / "bad.toml"
@@ -168,3 +171,22 @@ def test_bad_fem_config(text, words, shared_tmp_path, comm, capsys):
         err = capsys.readouterr().err
         assert all(word in err for word in words), err
     assert not out.exists()
+
+
+def test_adaptive_steps_meet_the_tolerance_and_retry_rejected_steps(comm):
+    """Step doubling: the error against the reduced solution falls with the tolerance; a first
+    step far too large is rejected and retried, and the run still lands on every output time."""
+    base = PULSE.replace(model=dict(kind="doubly_incompressible"), domain=dict(cells=128),
+                         time=dict(t_end=2.0, dt=0.4, adaptive=True))
+    ref = reference(base)
+    errors = []
+    for tolerance in (1e-3, 1e-4):
+        sol = solve_interval(base.replace(time=dict(tolerance=tolerance)), comm, progress=False)
+        ts = sol.timeseries
+        assert sol.completed
+        assert np.allclose(ts["t"], [0.0, 0.4, 0.8, 1.2, 1.6, 2.0], rtol=0, atol=1e-12)
+        assert ts["rejected_steps"][-1] >= 1
+        assert np.abs(ts["M"]).max() <= 1e-10 * ts["M_gross"].max()
+        errors.append(xi_error(sol, ref, comm))
+    assert errors[1] < 0.5 * errors[0], errors
+    assert errors[1] < 5e-4
