@@ -400,6 +400,8 @@ def load_config(path: str | Path | None) -> Config:
 
 
 def _toml_value(value) -> str:
+    if isinstance(value, bool):  # before int: bool is an int
+        return "true" if value else "false"
     if isinstance(value, str):
         return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
     if isinstance(value, float):
