@@ -118,10 +118,17 @@ class TimeStepper:
         self.ksp = PETSc.KSP().create(self.comm)
         self.ksp.setOptionsPrefix(cfg.solver.prefix + "newton_")
         options = PETSc.Options()
-        for key, value in petsc_options(cfg).items():
-            options.setValue(cfg.solver.prefix + "newton_" + key, value)
+        defaults = {cfg.solver.prefix + "newton_" + key: value for key, value in petsc_options(cfg).items()}
+        for key, value in defaults.items():
+            if not options.hasName(key):  # options given on the command line win
+                options.setValue(key, value)
+            else:
+                defaults[key] = None
         self.ksp.setOperators(self.A)
         self.ksp.setFromOptions()
+        for key, value in defaults.items():  # leave no options of ours in the global database
+            if value is not None:
+                options.delValue(key)
         self.t = 0.0
         self.step_index = 0
 
