@@ -30,7 +30,7 @@ import ufl
 
 from .config import Config
 from .friction import friction_law
-from .kinematics import LabelKinematics
+from .kinematics import LabelKinematics, porosity_from_fluid_label, solid_fraction
 from .muscle import LabelTension, fibre_direction, fibre_stress
 from .potentials import PaperPotential, stress_and_pressure
 
@@ -86,11 +86,11 @@ class PorousModel:
     def porosity(self, f: Fields):
         """g: from the solid label (doubly incompressible) or the fluid label (compressible)."""
         if self.doubly:
-            return 1 - (1 - self.g0) * self.solid(f).det_H
-        return self.g0 * self.fluid(f).det_H
+            return 1 - solid_fraction(self.solid(f), self.g0)
+        return porosity_from_fluid_label(self.fluid(f), self.g0)
 
     def solid_density(self, f: Fields):
-        return self.rho_s0 * self.solid(f).det_H
+        return self.solid(f).transported(self.rho_s0)
 
     def stress_pressure(self, f: Fields):
         return stress_and_pressure(self.potential, self.solid(f).b, self.porosity(f))

@@ -17,6 +17,7 @@ from dolfinx import mesh
 from mpi4py import MPI
 
 from .config import Config
+from .initial import initial_labels
 from .output1d import Solution1D
 from .progress import ProgressLine
 from .reduced1d import output_times
@@ -112,22 +113,15 @@ def interval_stepper(cfg: Config, comm: MPI.Comm = MPI.COMM_WORLD) -> TimeSteppe
 
     The initial label displacement depends on x only: xi = (xi_1(x), 0, ...).
     """
-    L, dim = cfg.domain.L, cfg.domain.dim
+    dim = cfg.domain.dim
     msh = periodic_box_mesh(cfg, comm)
     stepper = TimeStepper(cfg, msh, [periodic_box_map(cfg)], pin_point=[0.0] * dim)
-    ic, g0 = cfg.initial, cfg.model.g0
-    if ic.kind != "rest":
-        def profile(x):
-            if ic.kind == "gaussian":
-                return ic.amplitude * np.exp(-(x[0] / ic.width) ** 2)
-            return ic.amplitude * np.cos(np.pi * ic.mode * x[0] / L)
+    if cfg.initial.kind != "rest":
+        def vector(values):
+            return np.vstack([values] + [np.zeros_like(values)] * (dim - 1))
 
-        def xi0(x):
-            return np.vstack([profile(x)] + [np.zeros_like(x[0])] * (dim - 1))
-
-        stepper.set_initial(0, xi0)
-        if cfg.model.kind == "doubly_incompressible":  # (1-g0) X + g0 Y = x at t = 0
-            stepper.set_initial(1, lambda x: -(1 - g0) / g0 * xi0(x))
+        stepper.set_initial(0, lambda x: vector(initial_labels(cfg, x[0])[0]))
+        stepper.set_initial(1, lambda x: vector(initial_labels(cfg, x[0])[1]))
     return stepper
 
 
@@ -178,27 +172,28 @@ def solve_interval(cfg: Config, comm: MPI.Comm = MPI.COMM_WORLD, progress: bool 
             if not completed:
                 break
             record(step.newton_iterations, step.dt, rejected)
-        steps = 0  # the fixed-step loop below does nothing
-    for n in range(1, steps + 1):
-        try:
-            report = stepper.step()
-        except SolverError as err:
-            completed = False
-            message = f"stopped at t = {stepper.t:.6g} (step {n}): {err}; outputs up to t = {rows[-1]['t']:.6g} kept"
-            break
-        newton_total += report.iterations
-        dissipation, power = stepper.midpoint_rates()
-        work_dissipated += cfg.time.dt * dissipation
-        work_muscle += cfg.time.dt * power
-        if n % every == 0 or n == steps:
-            record(report.iterations, cfg.time.dt)
-        line.update(stepper.t, f"step {n}/{steps}, dt {cfg.time.dt:.3g}, Newton {report.iterations} "
-                               f"(|F| {report.residual:.1e})")
+    else:
+        for n in range(1, steps + 1):
+            try:
+                report = stepper.step()
+            except SolverError as err:
+                completed = False
+                message = (f"stopped at t = {stepper.t:.6g} (step {n}): {err}; "
+                           f"outputs up to t = {rows[-1]['t']:.6g} kept")
+                break
+            newton_total += report.iterations
+            dissipation, power = stepper.midpoint_rates()
+            work_dissipated += cfg.time.dt * dissipation
+            work_muscle += cfg.time.dt * power
+            if n % every == 0 or n == steps:
+                record(report.iterations, cfg.time.dt)
+            line.update(stepper.t, f"step {n}/{steps}, dt {cfg.time.dt:.3g}, Newton {report.iterations} "
+                                   f"(|F| {report.residual:.1e})")
     line.update(stepper.t, f"{message}, {newton_total} Newton iterations", force=True)
     series = {key: np.array([r[key] for r in rows]) for key in rows[0]}
     area = cfg.domain.width ** (cfg.domain.dim - 1)  # integrals per unit transverse area
     for key in series:
-        if key.startswith(("M_", "M", "E", "dissipation", "muscle_power", "work_")) and key != "t":
+        if key.startswith(("M", "E", "dissipation", "muscle_power", "work_")):
             series[key] = series[key] / area
     series["energy_residual"] = series["E"] - series["E"][0] + series["work_dissipated"] - series["work_muscle"]
     if "D_min" in series:

@@ -36,6 +36,7 @@ import numpy as np
 from scipy import integrate
 
 from .config import Config
+from .initial import initial_labels
 from .muscle import muscle_stress_1d
 from .output1d import Solution1D
 from .progress import ProgressLine
@@ -111,14 +112,7 @@ class ReducedSolver:
         return y[:n], y[n:2 * n], y[2 * n:3 * n], y[3 * n:4 * n]
 
     def initial_state(self) -> np.ndarray:
-        ic, L = self.cfg.initial, self.cfg.domain.L
-        if ic.kind == "gaussian":
-            xi = ic.amplitude * np.exp(-(self.x / ic.width) ** 2)
-        elif ic.kind == "mode":
-            xi = ic.amplitude * np.cos(np.pi * ic.mode * self.x / L)
-        else:
-            xi = np.zeros(self.n)
-        phi = -(1.0 - self.g0) / self.g0 * xi if self.doubly else np.zeros(self.n)
+        xi, phi = initial_labels(self.cfg, self.x)
         return np.concatenate([xi, phi, np.zeros(2 * self.n), [0.0, 0.0]])
 
     # -- constitutive relations --------------------------------------------------------
