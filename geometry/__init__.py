@@ -1,1 +1,1 @@
-"""gmsh builders for sponge geometries (sponge body, atrium, osculum, bath, muscle fibres)."""
+"""gmsh builders of the sponge geometries."""

@@ -71,6 +71,35 @@ def _cmd_run(args) -> int:
     return EXIT_OK if solution.completed else EXIT_SOLVER_STOPPED
 
 
+COARSE_3D_SIZE_FACTOR = 3.0  # `sneeze --dim 3` without a [mesh] size_factor: a coarse 3D mesh
+
+
+def _cmd_sneeze(args) -> int:
+    import tomllib
+
+    from .sneeze_config import load_sneeze_config
+
+    overrides = {}
+    if args.dim is not None:
+        overrides["sponge"] = {"dim": args.dim}
+        given = {}
+        if args.config is not None and Path(args.config).is_file():
+            try:
+                given = tomllib.loads(Path(args.config).read_text())
+            except tomllib.TOMLDecodeError:
+                given = {}  # load_sneeze_config reports it
+        if args.dim == 3 and "size_factor" not in given.get("mesh", {}):
+            overrides["mesh"] = {"size_factor": COARSE_3D_SIZE_FACTOR}
+    cfg = load_sneeze_config(args.config, overrides)
+    from .parallel import root_print, world
+    from .sneeze import run_sneeze
+
+    result = run_sneeze(cfg, args.output, world(), progress=not args.quiet)
+    root_print(f"sneeze: {result.message} ({result.steps} steps, {result.wall_time:.1f} s); wrote "
+               f"{', '.join(sorted({Path(f).name for f in result.files}))} to {args.output}")
+    return EXIT_OK if result.completed else EXIT_SOLVER_STOPPED
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="porodolfinx",
@@ -85,10 +114,13 @@ def build_parser() -> argparse.ArgumentParser:
             p.add_argument("--output", "-o", type=Path, default=Path("output") / name, help="output directory")
             p.add_argument("--quiet", "-q", action="store_true", help="no progress line")
         p.set_defaults(func=func)
+        return p
 
     add("run", _cmd_run, "solve the model with FEniCSx on the periodic interval [-L, L) (MPI-parallel)")
     add("reduced1d", _cmd_reduced1d, "solve the paper's reduced 1D equations for the back-to-labels maps")
     add("validate", _cmd_validate, "check a configuration file and exit", output=False)
+    sneeze = add("sneeze", _cmd_sneeze, "a sponge in its water bath contracts and expels water (2D or 3D, MPI-parallel)")
+    sneeze.add_argument("--dim", type=int, choices=(2, 3), default=None, help="2D section (default) or coarse 3D")
     return parser
 
 

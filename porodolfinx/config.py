@@ -272,6 +272,9 @@ class SolverConfig:
     near round-off so that the conserved quantities hold to 1e-10 over long runs.
     linear_solver "mumps": direct LU; "petsc_options": only what is set under the
     PETSc options prefix ``prefix`` (e.g. from the command line).
+    reuse_jacobian: keep the factorised Jacobian across iterations and steps while Newton
+    still gains a factor ``1 / reuse_contraction`` per iteration (modified Newton; the
+    converged solution is the same, each iteration is a back-substitution).
     """
 
     atol: float = 1e-16
@@ -279,6 +282,8 @@ class SolverConfig:
     max_iterations: int = 20
     linear_solver: str = "mumps"
     prefix: str = "porodolfinx_"
+    reuse_jacobian: bool = False
+    reuse_contraction: float = 0.25
 
     def __post_init__(self):
         _require_finite("solver", self)
@@ -286,6 +291,8 @@ class SolverConfig:
         _require(self.rtol > 0.0, "solver", "rtol", self.rtol, "must be > 0")
         _require(self.max_iterations >= 1, "solver", "max_iterations", self.max_iterations, "must be >= 1")
         _require_choice("solver", "linear_solver", self.linear_solver, LINEAR_SOLVERS)
+        _require(0.0 < self.reuse_contraction < 1.0, "solver", "reuse_contraction", self.reuse_contraction,
+                 "must satisfy 0 < reuse_contraction < 1")
         _require(self.prefix.endswith("_") and self.prefix.replace("_", "").isalnum(), "solver", "prefix",
                  self.prefix, "must be letters/digits ending in '_'")
 
@@ -374,20 +381,20 @@ def _build_section(name: str, cls: type, values: dict):
     return cls(**kwargs)
 
 
-def config_from_dict(data: dict) -> Config:
-    """Validate a nested dict (as parsed from TOML) into a :class:`Config`."""
+def config_from_dict(data: dict, sections: dict[str, type] = SECTIONS, root: type = Config):
+    """Validate a nested dict (as parsed from TOML) into ``root`` (default :class:`Config`)."""
     for name in data:
-        if name not in SECTIONS:
-            raise ConfigError(f"[{name}]: unknown section{_suggest(name, SECTIONS)}; "
-                              f"allowed sections: {', '.join(SECTIONS)}")
-    sections = {name: _build_section(name, cls, data.get(name, {})) for name, cls in SECTIONS.items()}
-    return Config(**sections)
+        if name not in sections:
+            raise ConfigError(f"[{name}]: unknown section{_suggest(name, sections)}; "
+                              f"allowed sections: {', '.join(sections)}")
+    built = {name: _build_section(name, cls, data.get(name, {})) for name, cls in sections.items()}
+    return root(**built)
 
 
-def load_config(path: str | Path | None) -> Config:
+def load_config(path: str | Path | None, sections: dict[str, type] = SECTIONS, root: type = Config):
     """Read and validate a TOML configuration file; ``None`` gives the defaults."""
     if path is None:
-        return Config()
+        return root()
     path = Path(path)
     if not path.is_file():
         raise ConfigError(f"config file {str(path)!r}: does not exist")
@@ -396,7 +403,7 @@ def load_config(path: str | Path | None) -> Config:
             data = tomllib.load(f)
     except tomllib.TOMLDecodeError as err:
         raise ConfigError(f"config file {str(path)!r}: not valid TOML ({err})") from None
-    return config_from_dict(data)
+    return config_from_dict(data, sections, root)
 
 
 def _toml_value(value) -> str:
@@ -409,7 +416,7 @@ def _toml_value(value) -> str:
     return str(value)
 
 
-def dumps_toml(cfg: Config) -> str:
+def dumps_toml(cfg) -> str:
     """The resolved configuration, every default filled in, as TOML text."""
     lines = ["# resolved porodolfinx configuration (all defaults filled in)"]
     for name, values in cfg.to_dict().items():

@@ -12,14 +12,19 @@ Strong form (doubly incompressible, `expressions_explicit_doubly_incompress`,
     d_t(rho_s u_s)   + div(rho_s u_s (x) u_s)   =  g grad p - (1-g) grad mu + div(sigma_e + s) + K (u_f - u_s)
     div(g u_f + (1-g) u_s) = 0,   d_t X + grad X u_s = 0,   d_t Y + grad Y u_f = 0
 
-with 1 - g = (1 - g0) det grad X and rho_s = rho_s0 det grad X (the fluid label is then
-passive); the compressible matrix (`expressions_explicit_simple`) has no mu and
+with 1 - g = (1 - g0(X)) det grad X and rho_s = rho_s0(X) det grad X (the fluid label is
+then passive); material fields are functions of the label (:mod:`porodolfinx.materials`); the compressible matrix (`expressions_explicit_simple`) has no mu and
 g = g0 det grad Y. Time: implicit midpoint; the momenta are differenced as
 ((rho u)^{n+1} - (rho u)^n) / dt with rho from the labels at each level, and every
 other term is evaluated at the midpoint state. Testing with a constant velocity
 (periodic domain) then gives exact discrete conservation of the total momentum.
 The constraint is imposed at t^{n+1} and tested as int flux . grad q (the flux is
 discontinuous); the multiplier (at the midpoint) enters the momenta as the adjoint.
+
+Boundaries: integrating the constraint by parts leaves flux . n = 0 as the natural
+condition wherever q is free; an open boundary (mu = 0, a Dirichlet condition that also
+removes q there) lets the mixture through, and there the momentum the fluid carries out,
+int rho_f g (u_f . n) u_f . v_f ds, is added (the convective term is integrated by parts).
 """
 
 from __future__ import annotations
@@ -31,7 +36,8 @@ import ufl
 from .config import Config
 from .friction import friction_law
 from .kinematics import LabelKinematics, porosity_from_fluid_label, solid_fraction
-from .muscle import LabelTension, fibre_direction, fibre_stress
+from .materials import UniformMaterial
+from .muscle import LabelMuscle
 from .potentials import PaperPotential, stress_and_pressure
 
 
@@ -57,19 +63,26 @@ class Fields:
 
 
 class PorousModel:
-    """Constitutive relations and weak forms of one configured model on a mesh."""
+    """Constitutive relations and weak forms of one configured model on a mesh.
 
-    def __init__(self, cfg: Config, msh, dt):
+    ``material`` (default: uniform, from ``[model]``) gives the reference fields as
+    functions of the label; ``muscle`` (default: the ``[muscle]`` protocol) has
+    ``update(t)`` and ``stress(X, solid)``; ``outflow`` is the ``ds`` measure of the open
+    boundary, if any.
+    """
+
+    def __init__(self, cfg: Config, msh, dt, material=None, muscle=None, outflow=None):
         m = cfg.model
         self.cfg = cfg
         self.msh = msh
         self.doubly = m.kind == "doubly_incompressible"
-        self.g0, self.rho_f, self.rho_s0 = m.g0, m.rho_f, m.rho_s0
+        self.rho_f = m.rho_f
+        self.material = material or UniformMaterial(g0=m.g0, rho_s0=m.rho_s0)
         self.friction = friction_law(m)
         self.potential = PaperPotential(alpha=m.alpha, beta=m.beta, shear=m.shear, g0=m.g0)
-        self.tension = LabelTension(cfg.muscle, cfg.domain, msh)
+        self.muscle = muscle or LabelMuscle(cfg.muscle, cfg.domain, msh)
+        self.outflow = outflow
         self.dim = msh.geometry.dim
-        self.fibre = fibre_direction(cfg.muscle, self.dim)
         self.dt = dt
         k = cfg.fem.degree
         degree = cfg.fem.quadrature_degree or 4 * k
@@ -80,24 +93,35 @@ class PorousModel:
     def solid(self, f: Fields) -> LabelKinematics:
         return LabelKinematics(f.xi)
 
+    def label(self, f: Fields):
+        """The solid label X = x + xi."""
+        return self.x + f.xi
+
+    def reference_porosity(self, f: Fields):
+        return self.material.reference_porosity(self.label(f))
+
     def fluid(self, f: Fields) -> LabelKinematics:
         return LabelKinematics(f.phi)
 
     def porosity(self, f: Fields):
         """g: from the solid label (doubly incompressible) or the fluid label (compressible)."""
         if self.doubly:
-            return 1 - solid_fraction(self.solid(f), self.g0)
-        return porosity_from_fluid_label(self.fluid(f), self.g0)
+            return 1 - solid_fraction(self.solid(f), self.reference_porosity(f))
+        # the fluid's reference porosity is a field of the fluid label Y = x + phi
+        return porosity_from_fluid_label(self.fluid(f), self.material.reference_porosity(self.x + f.phi))
 
     def solid_density(self, f: Fields):
-        return self.solid(f).transported(self.rho_s0)
+        return self.solid(f).transported(self.material.reference_solid_density(self.label(f)))
+
+    def stiffness(self, f: Fields):
+        return self.material.stiffness_factor(self.label(f))
 
     def stress_pressure(self, f: Fields):
-        return stress_and_pressure(self.potential, self.solid(f).b, self.porosity(f))
+        return stress_and_pressure(self.potential, self.solid(f).b, self.porosity(f),
+                                   self.reference_porosity(f), self.stiffness(f))
 
     def muscle_stress(self, f: Fields):
-        label = self.x + f.xi
-        return fibre_stress(self.tension.expression(label), self.fibre, self.solid(f))
+        return self.muscle.stress(self.label(f), self.solid(f))
 
     def friction_coefficient(self, f: Fields):
         return self.friction.coefficient(self.porosity(f))
@@ -133,6 +157,9 @@ class PorousModel:
             flux = g_new * new.u_f + (1 - g_new) * new.u_s
             F += (ufl.inner(g * v_f + (1 - g) * v_s, ufl.grad(new.lam))
                   + ufl.inner(flux, ufl.grad(q))) * dx
+            if self.outflow is not None:
+                n = ufl.FacetNormal(self.msh)
+                F += self.rho_f * g * ufl.dot(mid.u_f, n) * ufl.inner(mid.u_f, v_f) * self.outflow
         else:
             p = new.lam
             F += (ufl.inner(g * ufl.grad(p), v_f - v_s) + (p - p_potential) * q) * dx
@@ -158,7 +185,7 @@ class PorousModel:
         b = self.solid(f).b
         g = self.porosity(f)
         kinetic = 0.5 * self.rho_f * g * ufl.inner(f.u_f, f.u_f) + 0.5 * self.solid_density(f) * ufl.inner(f.u_s, f.u_s)
-        return (kinetic + self.potential.energy(b, g)) * self.dx
+        return (kinetic + self.stiffness(f) * self.potential.energy(b, g, self.reference_porosity(f))) * self.dx
 
     def rate_forms(self, w, w_other=None):
         """Dissipation int K |u_f - u_s|^2 and muscle power int u_s . div s = -int s : grad u_s

@@ -143,3 +143,17 @@ def fibre_direction(cfg: MuscleConfig, dim: int):
         return ufl.unit_vector(0, 1)
     angle = np.deg2rad(cfg.fibre_angle)
     return ufl.as_vector([np.cos(angle), np.sin(angle)] + [0.0] * (dim - 2))
+
+
+class LabelMuscle:
+    """The ``[muscle]`` protocol along one uniform reference fibre: s = T(t, X) a (x) a."""
+
+    def __init__(self, cfg: MuscleConfig, domain, msh):
+        self.tension = LabelTension(cfg, domain, msh)
+        self.fibre = fibre_direction(cfg, msh.geometry.dim)
+
+    def update(self, t: float) -> None:
+        self.tension.update(t)
+
+    def stress(self, X, solid):
+        return fibre_stress(self.tension.expression(X), self.fibre, solid)

@@ -53,19 +53,25 @@ class PaperPotential:
         if not 0 < self.g0 < 1:
             raise PotentialError(f"[potential] g0 = {self.g0!r}: must satisfy 0 < g0 < 1")
 
-    def energy(self, b, g):
+    def energy(self, b, g, g0=None):
+        """V at Finger tensor b and porosity g; ``g0`` (default: the field) may be a UFL field g0(X)."""
+        g0 = self.g0 if g0 is None else g0
         d = b.ufl_shape[0]
         det_H = ufl.det(b) ** (-0.5)
         trace_iso = ufl.tr(b) * ufl.det(b) ** (-1.0 / d)
         return (0.5 * self.alpha * (det_H - 1) ** 2 + 0.5 * self.shear * (trace_iso - d)
-                + 0.5 * self.beta * (g + (1 - self.g0) * det_H - 1) ** 2)
+                + 0.5 * self.beta * (g + (1 - g0) * det_H - 1) ** 2)
 
 
-def stress_and_pressure(potential, b, g):
-    """(sigma_e, p) of ``potential`` at Finger tensor ``b`` and porosity ``g``, by ufl.diff."""
+def stress_and_pressure(potential, b, g, g0=None, stiffness=1.0):
+    """(sigma_e, p) of ``stiffness * potential`` at Finger tensor ``b`` and porosity ``g``, by ufl.diff.
+
+    ``g0`` and ``stiffness`` are material fields (functions of the label, fixed under the
+    derivative); the defaults are the potential's own g0 and 1.
+    """
     b_var = ufl.variable(b)
     g_var = ufl.variable(g)
-    V = potential.energy(b_var, g_var)
+    V = stiffness * potential.energy(b_var, g_var, g0)
     p = ufl.diff(V, g_var)
     identity = ufl.Identity(b.ufl_shape[0])
     sigma = 2 * ufl.diff(V, b_var) * b_var + (V - g_var * p) * identity

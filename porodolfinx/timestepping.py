@@ -1,4 +1,4 @@
-"""Implicit-midpoint time stepping with Newton's method on periodic meshes (dolfinx_mpc).
+"""Implicit-midpoint time stepping with Newton's method (periodic meshes through dolfinx_mpc).
 
 dolfinx_mpc 0.5 has no NonlinearProblem, so Newton is written out: assemble the
 residual and Jacobian with the multi-point constraint, solve with a KSP configured under
@@ -23,7 +23,8 @@ from .config import Config, ConfigError
 from .forms import PorousModel
 
 FIELD_NAMES = ("xi", "phi", "u_f", "u_s", "lam")
-ROUND_OFF_RESIDUAL = 1e-12  # below this, a stalled Newton residual counts as converged
+ROUND_OFF_RESIDUAL = 1e-12
+MUMPS_WORKSPACE_PERCENT = 200  # below this, a stalled Newton residual counts as converged
 
 
 class SolverError(RuntimeError):
@@ -58,17 +59,21 @@ def step_counts(cfg: Config) -> tuple[int, int]:
 
 
 class TimeStepper:
-    """State, forms and Newton solver of one configured run on a periodic mesh.
+    """State, forms and Newton solver of one configured run.
 
     ``periodic`` is a list of (indicator, relation) pairs for
     ``MultiPointConstraint.create_periodic_constraint_geometrical``; ``pin_point`` is a
-    point where the multiplier mu (defined up to a constant) is set to zero.
+    point where the multiplier mu (defined up to a constant when no boundary is open) is
+    set to zero; ``boundary`` a :class:`porodolfinx.boundary.BoundarySetup` of conditions
+    on tagged facets; ``material`` and ``muscle`` are passed to the model.
     """
 
-    def __init__(self, cfg: Config, msh, periodic, pin_point):
+    def __init__(self, cfg: Config, msh, periodic=(), pin_point=None, boundary=None, material=None,
+                 muscle=None):
         self.cfg = cfg
         self.msh = msh
         self.comm = msh.comm
+        self.boundary = boundary
         k = cfg.fem.degree
         cell = msh.ufl_cell()
         label = ufl.VectorElement("Lagrange", cell, k)
@@ -80,33 +85,23 @@ class TimeStepper:
         self.W = fem.FunctionSpace(msh, ufl.MixedElement([label, label, velocity, velocity, multiplier]))
         self.collapsed = [self.W.sub(i).collapse() for i in range(len(FIELD_NAMES))]
 
-        self.bcs = []
-        if cfg.model.kind == "doubly_incompressible":
-            Q = self.collapsed[4][0]
-            pin = np.asarray(pin_point, dtype=float)
-
-            def at_pin(x):
-                return np.isclose(np.linalg.norm(x[:msh.geometry.dim].T - pin[:msh.geometry.dim], axis=1), 0.0)
-
-            pin_dofs = fem.locate_dofs_geometrical((self.W.sub(4), Q), at_pin)
-            if self.comm.allreduce(len(pin_dofs[0]), op=MPI.SUM) == 0:
-                raise ValueError(f"no multiplier dof at the pin point {pin_point}")
-            zero = fem.Function(Q)
-            self.bcs = [fem.dirichletbc(zero, pin_dofs, self.W.sub(4))]
-
+        bcs_on_W = self._dirichlet(self.W, pin_point, doubly)
         self.mpc = dolfinx_mpc.MultiPointConstraint(self.W)
         for indicator, relation in periodic:
             for space in self._scalar_subspaces():
-                self.mpc.create_periodic_constraint_geometrical(space, indicator, relation, self.bcs)
+                self.mpc.create_periodic_constraint_geometrical(space, indicator, relation, bcs_on_W)
         self.mpc.finalize()
 
         V = self.mpc.function_space
-        if self.bcs:  # the forms live on the MPC's space: the pin must too (same dof numbers)
-            self.bcs = [fem.dirichletbc(zero, pin_dofs, V.sub(4))]
+        # the forms live on the MPC's space: so must the conditions (same dof numbers)
+        self.bcs = self._dirichlet(V, pin_point, doubly)
         self.w = fem.Function(V, name="state")
         self.w_old = fem.Function(V, name="previous_state")
         self.dt = fem.Constant(msh, PETSc.ScalarType(cfg.time.dt))
-        self.model = PorousModel(cfg, msh, self.dt)
+        outflow = None
+        if boundary is not None and boundary.open_tags:
+            outflow = ufl.Measure("ds", domain=msh, subdomain_data=boundary.facet_tags)(boundary.open_tags)
+        self.model = PorousModel(cfg, msh, self.dt, material=material, muscle=muscle, outflow=outflow)
         residual = self.model.residual(self.w, self.w_old)
         self.F = fem.form(residual)
         self.J = fem.form(ufl.derivative(residual, self.w, ufl.TrialFunction(V)))
@@ -129,8 +124,38 @@ class TimeStepper:
         for key, value in defaults.items():  # leave no options of ours in the global database
             if value is not None:
                 options.delValue(key)
+        pc = self.ksp.getPC()
+        if pc.getType() == "lu" and pc.getFactorSolverType() == "mumps":
+            # MUMPS reads its options at the first factorisation, after ours are gone: set them on
+            # the factor. ICNTL(14), the workspace margin in percent: the saddle point's delayed
+            # pivots outgrow the default 20 on 2D sponge meshes (INFOG(1) = -9)
+            pc.setFactorSetUpSolverType()
+            pc.getFactorMatrix().setMumpsIcntl(14, MUMPS_WORKSPACE_PERCENT)
         self.t = 0.0
         self.step_index = 0
+        self._factorised = False
+        self.jacobian_updates = 0
+
+    def _dirichlet(self, space, pin_point, doubly: bool) -> list:
+        """The multiplier pin (if any) and the boundary conditions, on ``space``."""
+        bcs = []
+        if pin_point is not None and doubly:
+            msh = self.msh
+            pin = np.asarray(pin_point, dtype=float)[:msh.geometry.dim]
+
+            def at_pin(x):
+                return np.isclose(np.linalg.norm(x[:msh.geometry.dim].T - pin, axis=1), 0.0)
+
+            Q, _ = space.sub(4).collapse()
+            pin_dofs = fem.locate_dofs_geometrical((space.sub(4), Q), at_pin)
+            if self.comm.allreduce(len(pin_dofs[0]), op=MPI.SUM) == 0:
+                raise ValueError(f"no multiplier dof at the pin point {pin_point}")
+            bcs.append(fem.dirichletbc(fem.Function(Q), pin_dofs, space.sub(4)))
+        if self.boundary is not None:
+            from .boundary import dirichlet_conditions
+
+            bcs += dirichlet_conditions(space, self.msh, self.boundary, doubly)
+        return bcs
 
     def _scalar_subspaces(self):
         """Every scalar component space (mpc 0.5 cannot tabulate blocked sub-spaces of a mixed space)."""
@@ -197,6 +222,8 @@ class TimeStepper:
         self.w.x.array[:] = array
 
     def set_dt(self, dt: float) -> None:
+        if dt != float(self.dt.value):
+            self._factorised = False  # the Jacobian depends on dt
         self.dt.value = dt
 
     def differential_norm(self, array) -> float:
@@ -215,7 +242,7 @@ class TimeStepper:
         """Advance by dt; raises :class:`SolverError` (state left at the last good step) on failure."""
         self.w_old.x.array[:] = self.w.x.array
         t_new = self.t + float(self.dt.value)
-        self.model.tension.update(0.5 * (self.t + t_new))
+        self.model.muscle.update(0.5 * (self.t + t_new))
         try:
             report = self._newton()
         except SolverError:
@@ -229,9 +256,12 @@ class TimeStepper:
         cfg = self.cfg.solver
         linear_its = 0
         history = []
+        refresh = not (cfg.reuse_jacobian and self._factorised)
         for it in range(cfg.max_iterations + 1):
             residual = self._assemble_residual()
             history.append(residual)
+            if cfg.reuse_jacobian and it >= 1 and residual > cfg.reuse_contraction * history[-2]:
+                refresh = True  # the kept Jacobian no longer contracts fast enough
             if not math.isfinite(residual):
                 raise SolverError(f"Newton: residual is {residual} at iteration {it}")
             if residual <= cfg.atol:
@@ -242,7 +272,11 @@ class TimeStepper:
                 return NewtonReport(it, residual, linear_its)
             if it == cfg.max_iterations:
                 break
-            dolfinx_mpc.assemble_matrix(self.J, self.mpc, bcs=self.bcs, A=self.A)
+            if refresh or not cfg.reuse_jacobian:
+                self.A.zeroEntries()
+                dolfinx_mpc.assemble_matrix(self.J, self.mpc, bcs=self.bcs, A=self.A)
+                self._factorised, refresh = True, False
+                self.jacobian_updates += 1
             self.ksp.solve(self.b, self.dx_vec)
             reason = self.ksp.getConvergedReason()
             if reason < 0:

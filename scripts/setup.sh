@@ -35,7 +35,7 @@ if [ ! -x "$venv/bin/python" ]; then
     echo "setup: creating venv $venv"
     /usr/bin/python3 -m venv --system-site-packages "$venv"
 fi
-if ! "$venv/bin/python" -c "import porodolfinx, dolfinx, dolfinx_mpc, gmsh" 2>/dev/null \
+if ! (cd / && "$venv/bin/python" -c "import porodolfinx, geometry.sponge, dolfinx, dolfinx_mpc, gmsh") 2>/dev/null \
    || [ ! -e "$venv/bin/porodolfinx" ]; then
     echo "setup: installing porodolfinx into $venv"
     "$venv/bin/python" -m pip install -q --no-deps --no-build-isolation -c "$repo/constraints.txt" -e "$repo"

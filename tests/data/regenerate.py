@@ -53,11 +53,25 @@ def solve(name: str, comm=None):
     return sol.x, sol.t, fields, series
 
 
+def sneeze_reference() -> None:
+    """The coarse sneeze of tests/test_sneeze.py: its pinned time series."""
+    import tempfile
+
+    from porodolfinx.sneeze import run_sneeze
+    from tests.test_sneeze import COARSE, PINNED
+
+    with tempfile.TemporaryDirectory() as tmp:
+        series = run_sneeze(COARSE, tmp, progress=False, plots=False).series
+    np.savez(HERE / "sneeze_coarse.npz", t=series["t"], **{key: series[key] for key in PINNED})
+    print("wrote sneeze_coarse.npz")
+
+
 def main():
     for name in (*REDUCED_CASES, *FEM_CASES):
         x, t, fields, series = solve(name)
         np.savez(HERE / f"{name}.npz", x=x, t=t, **fields, **series)
         print(f"wrote {name}.npz")
+    sneeze_reference()
 
 
 if __name__ == "__main__":

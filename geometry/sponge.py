@@ -1,0 +1,356 @@
+"""gmsh builders of a freshwater sponge (Ephydatia muelleri) in its water bath.
+
+The sponge is a body of tissue on the substrate (the bath's bottom) with a central
+atrium that opens to the water through the osculum at the top, and incurrent canals
+(ostia) through the wall. The bath is the box around it. Lengths in mm.
+
+2D: a vertical section, x across, y up; 3D: a square prism body (z up) with a square
+atrium, canals along x and y. Straight-sided primitives keep every region's mesh
+volume equal to its CAD volume. Muscle fibres are gmsh curves embedded in the mesh:
+tracts along the mid-wall and across the top of the lips (2D), rings around the
+osculum and vertical wall tracts (3D). The same parameters give the analytic fibre
+curves and the smooth body indicator that the model evaluates at the solid label.
+
+Markers are named constants (:class:`Markers`); the builders take every size and
+id as an argument, build on rank 0 and distribute the mesh to all ranks.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+from mpi4py import MPI
+
+from porodolfinx.config import ConfigError
+from porodolfinx.fibres import RingFibre, SegmentFibre
+
+try:  # the C library may be missing where only the analytic parts are used
+    import gmsh
+except ImportError:  # pragma: no cover
+    gmsh = None
+
+
+class GeometryError(ConfigError):
+    """Sponge dimensions that do not fit together."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Markers:
+    """Physical-group ids of the mesh (cells, facets, and in 3D embedded fibre edges)."""
+
+    body: int = 1
+    bath: int = 2
+    substrate: int = 11
+    bath_walls: int = 12
+    bath_top: int = 13
+    osculum: int = 14
+    wall_fibres: int = 15
+    osculum_fibres: int = 16
+
+    def facet_names(self) -> dict[str, int]:
+        return {name: getattr(self, name) for name in ("substrate", "bath_walls", "bath_top", "osculum",
+                                                      "wall_fibres", "osculum_fibres")}
+
+
+@dataclasses.dataclass(frozen=True)
+class SpongeGeometry:
+    """Dimensions (mm) and mesh sizes of the sponge and its bath.
+
+    body_width: outer width of the body; body_height: its height above the substrate;
+    wall_thickness: of the side walls (the atrium is body_width - 2 wall_thickness wide);
+    base_thickness: tissue between the substrate and the atrium floor;
+    ostia: canals through each wall (0: none), ostium_width their width;
+    bath_width, bath_height: the box; lip_depth: depth of the osculum fibres below the top;
+    h_fibre, h_body, h_bath: mesh sizes near fibres, near the body surface, far away;
+    transition: width (mm) of the smooth body indicator.
+    """
+
+    dim: int = 2
+    body_width: float = 2.0
+    body_height: float = 2.5
+    wall_thickness: float = 0.5
+    base_thickness: float = 0.5
+    ostia: int = 1
+    ostium_width: float = 0.2
+    bath_width: float = 6.0
+    bath_height: float = 5.0
+    lip_depth: float = 0.25
+    h_fibre: float = 0.1
+    h_body: float = 0.15
+    h_bath: float = 0.6
+    transition: float = 0.1
+
+    def __post_init__(self):
+        def need(ok: bool, key: str, allowed: str):
+            if not ok:
+                raise GeometryError(f"[geometry] {key} = {getattr(self, key)!r}: {allowed}")
+
+        need(self.dim in (2, 3), "dim", "must be 2 or 3")
+        for key in ("body_width", "body_height", "wall_thickness", "base_thickness", "ostium_width", "bath_width",
+                    "bath_height", "lip_depth", "h_fibre", "h_body", "h_bath", "transition"):
+            need(getattr(self, key) > 0, key, "must be > 0")
+        need(2 * self.wall_thickness < self.body_width, "wall_thickness", f"must be < body_width/2 = {self.body_width / 2}")
+        need(self.base_thickness < self.body_height, "base_thickness", f"must be < body_height = {self.body_height}")
+        need(self.ostia >= 0, "ostia", "must be an integer >= 0")
+        need(self.body_width < self.bath_width, "bath_width", f"must exceed body_width = {self.body_width}")
+        need(self.body_height < self.bath_height, "bath_height", f"must exceed body_height = {self.body_height}")
+        need(self.lip_depth < self.body_height - self.base_thickness, "lip_depth", "must be less than the atrium depth")
+        need(self.ostia * self.ostium_width < self.body_height - self.base_thickness - self.lip_depth, "ostia",
+             "canals do not fit between the atrium floor and the lip")
+
+    # -- derived dimensions -------------------------------------------------------------
+    @property
+    def atrium_half_width(self) -> float:
+        return 0.5 * self.body_width - self.wall_thickness
+
+    def ostium_heights(self) -> list[float]:
+        """Centre heights of the canals, evenly spread over the atrium's side below the lip."""
+        lo, hi = self.base_thickness, self.body_height - self.lip_depth
+        return [lo + (hi - lo) * (k + 1) / (self.ostia + 1) for k in range(self.ostia)]
+
+    @property
+    def volume(self) -> float:
+        """Volume of the bath box (area in 2D), the CAD volume of the whole mesh."""
+        return self.bath_width ** (self.dim - 1) * self.bath_height
+
+    @property
+    def body_volume(self) -> float:
+        """CAD volume (area) of the tissue: body minus atrium minus canals."""
+        w, a, d = self.body_width, 2 * self.atrium_half_width, self.dim
+        atrium_depth = self.body_height - self.base_thickness
+        tissue = w ** (d - 1) * self.body_height - a ** (d - 1) * atrium_depth
+        wall = 0.5 * (w - a)  # canal length through one wall
+        per_canal = wall * self.ostium_width * (1 if d == 2 else self.ostium_width)
+        walls = 2 if d == 2 else 4
+        return tissue - walls * self.ostia * per_canal
+
+    # -- fibres -------------------------------------------------------------------------
+    def fibres(self) -> list:
+        """The muscle fibres as analytic curves (mm), grouped "wall" and "osculum"."""
+        a, h, w = self.atrium_half_width, self.body_height, 0.5 * self.body_width
+        mid = 0.5 * (a + w)  # mid-wall
+        bottom, top = 0.5 * self.base_thickness, h - 0.5 * self.lip_depth
+        lip = h - self.lip_depth
+        if self.dim == 2:
+            # a section cannot carry the hoop stress of a ring: the lip's tracts run across it
+            inset = 0.1 * self.wall_thickness
+            return [SegmentFibre((-mid, bottom), (-mid, top), "wall"),
+                    SegmentFibre((mid, bottom), (mid, top), "wall"),
+                    SegmentFibre((-w + inset, lip), (-a - inset, lip), "osculum"),
+                    SegmentFibre((a + inset, lip), (w - inset, lip), "osculum")]
+        ring = 0.5 * (a * np.sqrt(2.0) + w)  # a circle inside the square wall ring
+        fibres = [RingFibre((0.0, 0.0, lip), ring, "osculum")]
+        for sx, sy in ((1, 0), (-1, 0), (0, 1), (0, -1)):
+            fibres.append(SegmentFibre((sx * mid, sy * mid, bottom), (sx * mid, sy * mid, top), "wall"))
+        return fibres
+
+    def body_indicator(self, X, ops):
+        """Smooth indicator (1 in tissue, 0 in water) of the body at label X; ``ops`` provides
+        ``step(s)`` (a smooth Heaviside of a signed distance in units of ``transition``)."""
+        e = self.transition
+
+        def inside(lo, hi, c):
+            return ((1 if lo is None else ops.step((c - lo) / e))
+                    * (1 if hi is None else ops.step((hi - c) / e)))
+
+        w, a, h = 0.5 * self.body_width, self.atrium_half_width, self.body_height
+        horizontal = [X[i] for i in range(self.dim - 1)]
+        vertical = X[self.dim - 1]
+        outer = inside(None, h, vertical)
+        atrium = inside(self.base_thickness, None, vertical)
+        for c in horizontal:
+            outer = outer * inside(-w, w, c)
+            atrium = atrium * inside(-a, a, c)
+        body = outer * (1 - atrium)
+        for y in self.ostium_heights():
+            band = inside(y - 0.5 * self.ostium_width, y + 0.5 * self.ostium_width, vertical)
+            if self.dim == 2:
+                body = body * (1 - band)
+            else:  # canals along x (centred in y) and along y (centred in x)
+                across_x = inside(-0.5 * self.ostium_width, 0.5 * self.ostium_width, horizontal[1])
+                across_y = inside(-0.5 * self.ostium_width, 0.5 * self.ostium_width, horizontal[0])
+                body = body * (1 - band * across_x) * (1 - band * across_y)
+        return body
+
+
+def _build_model(geo: SpongeGeometry, markers: Markers) -> list[int]:
+    """The OCC model, fragmented so that it conforms to every part; returns the tissue's entities."""
+    occ = gmsh.model.occ
+    d = geo.dim
+    W, H = geo.bath_width, geo.bath_height
+    w, a, h = 0.5 * geo.body_width, geo.atrium_half_width, geo.body_height
+    if d == 2:
+        bath = occ.addRectangle(-0.5 * W, 0, 0, W, H)
+        outer = occ.addRectangle(-w, 0, 0, 2 * w, h)
+        cuts = [(2, occ.addRectangle(-a, geo.base_thickness, 0, 2 * a, h - geo.base_thickness))]
+        cuts += [(2, occ.addRectangle(-w, y - 0.5 * geo.ostium_width, 0, 2 * w, geo.ostium_width))
+                 for y in geo.ostium_heights()]
+        body, _ = occ.cut([(2, outer)], cuts, removeObject=True, removeTool=True)
+        osculum = [(1, occ.addLine(occ.addPoint(-a, h, 0), occ.addPoint(a, h, 0)))]
+        fibre_curves = [(1, occ.addLine(occ.addPoint(*f.start, 0), occ.addPoint(*f.end, 0))) for f in geo.fibres()]
+        _, children = occ.fragment([(2, bath)], body + osculum + fibre_curves)
+    else:
+        bath = occ.addBox(-0.5 * W, -0.5 * W, 0, W, W, H)
+        outer = occ.addBox(-w, -w, 0, 2 * w, 2 * w, h)
+        cuts = [(3, occ.addBox(-a, -a, geo.base_thickness, 2 * a, 2 * a, h - geo.base_thickness))]
+        s = geo.ostium_width
+        for y in geo.ostium_heights():
+            cuts.append((3, occ.addBox(-w, -0.5 * s, y - 0.5 * s, 2 * w, s, s)))
+            cuts.append((3, occ.addBox(-0.5 * s, -w, y - 0.5 * s, s, 2 * w, s)))
+        body, _ = occ.cut([(3, outer)], cuts, removeObject=True, removeTool=True)
+        osculum = [(2, occ.addRectangle(-a, -a, h, 2 * a, 2 * a))]
+        fibre_curves = []
+        for f in geo.fibres():
+            if isinstance(f, RingFibre):
+                fibre_curves.append((1, occ.addCircle(*f.centre, f.radius)))
+            else:
+                fibre_curves.append((1, occ.addLine(occ.addPoint(*f.start), occ.addPoint(*f.end))))
+        _, children = occ.fragment([(3, bath)], body + osculum + fibre_curves)
+    occ.synchronize()
+    # children[i]: the fragments of input i (the bath first, then the tools in order)
+    return sorted({tag for piece in children[1:1 + len(body)] for dim, tag in piece if dim == d})
+
+
+def _tag_entities(geo: SpongeGeometry, markers: Markers, body: list[int]) -> dict[str, list[int]]:
+    """Physical groups of the fragmented model; returns the fibre curves by group."""
+    d = geo.dim
+    bath = [tag for _, tag in gmsh.model.getEntities(d) if tag not in body]
+    gmsh.model.addPhysicalGroup(d, body, markers.body)
+    gmsh.model.addPhysicalGroup(d, bath, markers.bath)
+    W, H, h, a = geo.bath_width, geo.bath_height, geo.body_height, geo.atrium_half_width
+    groups = {"substrate": [], "bath_walls": [], "bath_top": [], "osculum": []}
+    fibre_curves = {"wall": [], "osculum": []}
+    tol = 1e-5 * max(W, H)  # OCC pads bounding boxes
+    for _, tag in gmsh.model.getEntities(d - 1):
+        lo = np.array(gmsh.model.getBoundingBox(d - 1, tag))
+        xmin, xmax = lo[:3], lo[3:]
+        vertical = d - 1
+        if abs(xmax[vertical]) < tol:
+            groups["substrate"].append(tag)
+        elif abs(xmin[vertical] - H) < tol:
+            groups["bath_top"].append(tag)
+        elif any(abs(xmin[i] + 0.5 * W) < tol and abs(xmax[i] + 0.5 * W) < tol
+                 or abs(xmin[i] - 0.5 * W) < tol and abs(xmax[i] - 0.5 * W) < tol for i in range(d - 1)):
+            groups["bath_walls"].append(tag)
+        elif (abs(xmin[vertical] - h) < tol and abs(xmax[vertical] - h) < tol
+              and all(xmin[i] > -a - tol and xmax[i] < a + tol for i in range(d - 1))):
+            groups["osculum"].append(tag)
+    for _, tag in gmsh.model.getEntities(1):
+        points = gmsh.model.getBoundary([(1, tag)], oriented=False)
+        ends = [np.array(gmsh.model.getValue(0, p[1], [])) for p in points]
+        if not ends:  # a closed circle has one point in gmsh 4.8, sometimes none
+            ends = [np.array(gmsh.model.occ.getCenterOfMass(1, tag))]
+        centre = np.array(gmsh.model.occ.getCenterOfMass(1, tag))
+        for fibre in geo.fibres():
+            probe = [centre] if isinstance(fibre, RingFibre) else ends + [centre]
+            if isinstance(fibre, RingFibre):
+                probe = [np.array(gmsh.model.getValue(1, tag, [t])) for t in (0.1, 0.5, 0.9)]
+            if all(fibre.distance_numpy(p[:d]) < 1e-7 for p in probe):
+                fibre_curves[fibre.group].append(tag)
+                break
+    for name in groups:
+        if groups[name]:
+            gmsh.model.addPhysicalGroup(d - 1, groups[name], getattr(markers, name))
+    if d == 2:
+        gmsh.model.addPhysicalGroup(1, fibre_curves["wall"], markers.wall_fibres)
+        gmsh.model.addPhysicalGroup(1, fibre_curves["osculum"], markers.osculum_fibres)
+    else:  # edges: not facets in 3D; kept as physical curves, recovered separately
+        gmsh.model.addPhysicalGroup(1, fibre_curves["wall"], markers.wall_fibres)
+        gmsh.model.addPhysicalGroup(1, fibre_curves["osculum"], markers.osculum_fibres)
+    for name, tags in fibre_curves.items():
+        if not tags:
+            raise GeometryError(f"no gmsh curve found for the {name} fibres")
+    return fibre_curves
+
+
+def _size_field(geo: SpongeGeometry, fibre_curves: dict, size_factor: float) -> None:
+    f = size_factor
+    field = gmsh.model.mesh.field
+    d = geo.dim
+    refine = sum(fibre_curves.values(), [])
+    body_surfaces = [t for _, t in gmsh.model.getEntities(d - 1)]
+    distance = field.add("Distance")
+    field.setNumbers(distance, "CurvesList", refine)
+    field.setNumber(distance, "NumPointsPerCurve", 100)
+    near_fibre = field.add("Threshold")
+    field.setNumber(near_fibre, "InField", distance)
+    field.setNumber(near_fibre, "SizeMin", f * geo.h_fibre)
+    field.setNumber(near_fibre, "SizeMax", f * geo.h_bath)
+    field.setNumber(near_fibre, "DistMin", 0.5 * geo.wall_thickness)
+    field.setNumber(near_fibre, "DistMax", 2.0 * geo.body_width)
+    surface_distance = field.add("Distance")
+    field.setNumbers(surface_distance, "CurvesList" if d == 2 else "SurfacesList", body_surfaces)
+    if d == 2:
+        field.setNumber(surface_distance, "NumPointsPerCurve", 100)
+    near_body = field.add("Threshold")
+    field.setNumber(near_body, "InField", surface_distance)
+    field.setNumber(near_body, "SizeMin", f * geo.h_body)
+    field.setNumber(near_body, "SizeMax", f * geo.h_bath)
+    field.setNumber(near_body, "DistMin", 0.2 * geo.body_width)
+    field.setNumber(near_body, "DistMax", 1.5 * geo.body_width)
+    smallest = field.add("Min")
+    field.setNumbers(smallest, "FieldsList", [near_fibre, near_body])
+    field.setAsBackgroundMesh(smallest)
+    for option in ("MeshSizeExtendFromBoundary", "MeshSizeFromPoints", "MeshSizeFromCurvature"):
+        gmsh.option.setNumber(f"Mesh.{option}", 0)
+
+
+@dataclasses.dataclass
+class SpongeMesh:
+    """The distributed mesh, its tags and the geometry that made it."""
+
+    mesh: object
+    cell_tags: object
+    facet_tags: object
+    geometry: SpongeGeometry
+    markers: Markers
+    fibre_edges: dict  # group -> (N, 2, dim) array of fibre edge end points (rank 0; empty elsewhere)
+
+
+def build_sponge_mesh(geo: SpongeGeometry, comm: MPI.Comm = MPI.COMM_WORLD, markers: Markers = Markers(),
+                      size_factor: float = 1.0, msh_file: str | Path | None = None, reuse: bool = True) -> SpongeMesh:
+    """Mesh the sponge in its bath with gmsh on rank 0 and distribute it.
+
+    ``size_factor`` scales every mesh size (1: the default mesh).
+    If ``msh_file`` exists and ``reuse`` is true it is read instead of rebuilding;
+    otherwise the model is built and, when ``msh_file`` is given, written there.
+    """
+    if gmsh is None:
+        raise GeometryError("gmsh is not available (install python3-gmsh)")
+    from dolfinx.io import gmshio
+
+    gmsh.initialize()  # gmsh 4.8 has no isInitialized; a second initialize is harmless
+    gmsh.option.setNumber("General.Terminal", 0)
+    gmsh.model.add("sponge")
+    fibre_edges = {"wall": np.empty((0, 2, geo.dim)), "osculum": np.empty((0, 2, geo.dim))}
+    if comm.rank == 0:
+        path = Path(msh_file) if msh_file is not None else None
+        if path is not None and reuse and path.is_file():
+            gmsh.merge(str(path))
+        else:
+            body = _build_model(geo, markers)
+            fibre_curves = _tag_entities(geo, markers, body)
+            _size_field(geo, fibre_curves, size_factor)
+            gmsh.option.setNumber("Mesh.Algorithm", 6)
+            gmsh.model.mesh.generate(geo.dim)
+            gmsh.model.mesh.setOrder(1)
+            if path is not None:
+                path.parent.mkdir(parents=True, exist_ok=True)
+                tmp = path.with_suffix(".tmp.msh")
+                gmsh.write(str(tmp))
+                tmp.replace(path)
+        for group, tag in (("wall", markers.wall_fibres), ("osculum", markers.osculum_fibres)):
+            edges = []
+            for curve in gmsh.model.getEntitiesForPhysicalGroup(1, tag):
+                _, _, nodes = gmsh.model.mesh.getElements(1, curve)
+                if nodes:
+                    pairs = np.asarray(nodes[0], dtype=np.int64).reshape(-1, 2)
+                    for pair in pairs:
+                        edges.append([gmsh.model.mesh.getNode(int(n))[0][:geo.dim] for n in pair])
+            fibre_edges[group] = np.array(edges).reshape(-1, 2, geo.dim)
+    msh, cell_tags, facet_tags = gmshio.model_to_mesh(gmsh.model, comm, 0, gdim=geo.dim)
+    gmsh.model.remove()
+    cell_tags.name, facet_tags.name = "cell_tags", "facet_tags"
+    return SpongeMesh(msh, cell_tags, facet_tags, geo, markers, fibre_edges)

@@ -1,0 +1,122 @@
+"""Boundary conditions on tagged facets (paper `no_slip`, `free_slip`; DESIGN.md section 5).
+
+Each condition names a facet group (by its marker name, never a bare integer), a phase
+and a kind:
+
+- ``no_slip``: the phase's velocity vanishes, u = 0 (for the solid also xi = 0: anchored);
+- ``free_slip``: its normal velocity vanishes, u . n = 0 (for the solid also xi . n = 0), and
+  the tangential traction is free (natural in the weak form; the muscle stress enters that
+  traction, `BC_general_2`);
+- ``open`` (fluid only, doubly incompressible model): the multiplier is prescribed,
+  mu = 0, so the mixture may cross; the fluid label of inflowing water is its position
+  (phi = 0) and the outgoing momentum flux is part of the weak form.
+
+Where a phase has no condition on a facet its normal velocity is left free, so the
+constraint's natural condition (g u_f + (1-g) u_s) . n = 0 closes it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+from dolfinx import cpp, fem
+from mpi4py import MPI
+
+from .config import ConfigError
+
+PHASES = ("fluid", "solid")
+KINDS = ("no_slip", "free_slip", "open")
+FIELD_OF_PHASE = {"fluid": 2, "solid": 3}  # positions of u_f and u_s in the mixed space
+SOLID_LABEL, FLUID_LABEL, MULTIPLIER = 0, 1, 4
+
+
+class BoundaryError(ConfigError):
+    """A boundary condition refers to an unknown marker or cannot be imposed."""
+
+
+@dataclasses.dataclass(frozen=True)
+class BoundaryCondition:
+    marker: str
+    phase: str
+    kind: str
+
+    def __post_init__(self):
+        if self.phase not in PHASES:
+            raise BoundaryError(f"[boundary] phase = {self.phase!r}: must be one of {', '.join(map(repr, PHASES))}")
+        if self.kind not in KINDS:
+            raise BoundaryError(f"[boundary] kind = {self.kind!r}: must be one of {', '.join(map(repr, KINDS))}")
+        if self.kind == "open" and self.phase != "fluid":
+            raise BoundaryError(f"[boundary] {self.marker}: kind 'open' is for the fluid phase only")
+
+
+@dataclasses.dataclass(frozen=True)
+class BoundarySetup:
+    """Facet tags, their names (``{"bath_top": 3, ...}``) and the conditions on them."""
+
+    facet_tags: object
+    markers: dict
+    conditions: tuple
+
+    def __post_init__(self):
+        for condition in self.conditions:
+            if condition.marker not in self.markers:
+                raise BoundaryError(f"[boundary] marker = {condition.marker!r}: unknown facet marker; "
+                                    f"known: {', '.join(sorted(self.markers))}")
+
+    def tag(self, marker: str) -> int:
+        return self.markers[marker]
+
+    @property
+    def open_tags(self) -> tuple[int, ...]:
+        return tuple(self.tag(c.marker) for c in self.conditions if c.kind == "open")
+
+
+def facets_by_normal_axis(msh, facets, name: str) -> dict[int, np.ndarray]:
+    """The facets grouped by the coordinate axis they are normal to (free slip on axis-aligned walls)."""
+    fdim = msh.topology.dim - 1
+    dim = msh.geometry.dim
+    nodes = cpp.mesh.entities_to_geometry(msh._mesh, fdim, facets, False)  # noqa: SLF001 (Debian 0.5.2 API)
+    x = msh.geometry.x[nodes][..., :dim]
+    flat = np.ptp(x, axis=1) <= 1e-10 * max(1.0, float(np.abs(msh.geometry.x).max())) if len(facets) else \
+        np.zeros((0, dim), dtype=bool)
+    bad = int(np.sum(flat.sum(axis=1) != 1))
+    if msh.comm.allreduce(bad, op=MPI.SUM):
+        raise BoundaryError(f"[boundary] {name}: free_slip is implemented for facets normal to a coordinate axis; "
+                            "some of these facets are not")
+    axis = np.argmax(flat, axis=1) if len(facets) else np.zeros(0, dtype=int)
+    return {a: facets[axis == a] for a in range(dim)}
+
+
+def dirichlet_conditions(V, msh, setup: BoundarySetup, doubly: bool) -> list:
+    """The Dirichlet conditions of ``setup`` on the mixed space ``V`` (the MPC's space)."""
+    fdim = msh.topology.dim - 1
+    dim = msh.geometry.dim
+    bcs = []
+
+    def zero_on(sub, facets):
+        space, _ = sub.collapse()
+        dofs = fem.locate_dofs_topological((sub, space), fdim, facets)
+        bcs.append(fem.dirichletbc(fem.Function(space), dofs, sub))
+
+    for condition in setup.conditions:
+        tag = setup.tag(condition.marker)
+        facets = setup.facet_tags.find(tag)
+        if condition.kind == "open":
+            if not doubly:
+                raise BoundaryError(f"[boundary] {condition.marker}: kind 'open' needs the doubly incompressible "
+                                    "model (it prescribes the multiplier mu)")
+            zero_on(V.sub(MULTIPLIER), facets)
+            for c in range(dim):
+                zero_on(V.sub(FLUID_LABEL).sub(c), facets)
+            continue
+        # the solid label moves as the solid does: anchored (X = x) or sliding along the wall (X . n = x . n)
+        fields = [V.sub(FIELD_OF_PHASE[condition.phase])] + ([V.sub(SOLID_LABEL)] if condition.phase == "solid" else [])
+        for field in fields:
+            if condition.kind == "no_slip":
+                for c in range(dim):
+                    zero_on(field.sub(c), facets)
+            else:
+                for c, normal_facets in facets_by_normal_axis(msh, facets, condition.marker).items():
+                    zero_on(field.sub(c), normal_facets)
+    return bcs

@@ -1,0 +1,453 @@
+"""The sponge sneeze: a sponge in its water bath contracts its fibres and expels water.
+
+Physics (DESIGN.md section 5): doubly incompressible model on the fixed bath box;
+solid fraction of tissue in the body and a trace outside (:class:`BlendedMaterial`
+with the body indicator of :class:`geometry.sponge.SpongeGeometry` evaluated at the
+solid label), Kozeny-Carman friction (vanishing in free water), solid and water
+anchored to the substrate (no slip), free slip on the bath's side walls, the bath top
+open to the water (mu = 0, the solid sliding along it).
+
+Volume bookkeeping. With both constituents incompressible and the solid kept in the
+box, the mixture flux through the open top integrates to zero: a sponge does not
+raise the water level, the water it expels fills the room its body gave up. The
+checks are therefore: the solid volume int (1-g) is conserved; the sponge volume
+V = int chi(X) dx (chi the body indicator of the label) decreases exactly by the water
+that leaves the body, whose rate is -int g (u_f - u_s) . grad chi(X) dx (the seepage
+through the moving body surface); and the water through the osculum section is
+recorded as the expelled volume.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+import ufl
+from dolfinx import fem, io
+from mpi4py import MPI
+
+from geometry.sponge import Markers, SpongeMesh, build_sponge_mesh
+
+from .boundary import BoundaryCondition, BoundarySetup
+from .config import Config
+from .fibres import FibreMuscle, reference_direction
+from .forms import Fields
+from .io import atomic_path, write_text, write_timeseries
+from .materials import BlendedMaterial, UniformMaterial
+from .sneeze_config import SneezeConfig
+from .timestepping import SolverError, TimeStepper
+
+MM = 1e-3  # the length unit, m
+
+
+STEP_CLAMP = 10.0  # tanh(20) = 1 - 8e-18; UFL differentiates tanh through cosh, which overflows far out
+
+
+class UflSteps:
+    """Smooth Heaviside for the body indicator: 1/2 (1 + tanh(2 s)), s clamped to [-10, 10]."""
+
+    @staticmethod
+    def step(s):
+        return 0.5 * (1 + ufl.tanh(2 * ufl.max_value(ufl.min_value(s, STEP_CLAMP), -STEP_CLAMP)))
+
+
+class NumpySteps:
+    @staticmethod
+    def step(s):
+        return 0.5 * (1 + np.tanh(2 * np.clip(s, -STEP_CLAMP, STEP_CLAMP)))
+
+
+@dataclasses.dataclass(frozen=True)
+class Units:
+    """Nondimensionalisation: length 1 mm, stress E_tissue, density rho_water."""
+
+    length: float  # m
+    stress: float  # Pa
+    density: float  # kg/m^3
+
+    @property
+    def time(self) -> float:
+        """s: the elastic wave time over 1 mm."""
+        return self.length * math.sqrt(self.density / self.stress)
+
+    def friction(self, K_si: float) -> float:
+        """A friction coefficient in Pa s/m^2 in units of density / time."""
+        return K_si * self.time / self.density
+
+
+def smooth_ramp(levels, durations):
+    """T(t): C1 ramps (smoothstep) from levels[k] to levels[k+1] over durations[k]; constant after."""
+    edges = np.concatenate([[0.0], np.cumsum(durations)])
+
+    def course(t: float) -> float:
+        if t >= edges[-1]:
+            return float(levels[-1])
+        k = int(np.searchsorted(edges, t, side="right") - 1)
+        tau = (t - edges[k]) / (edges[k + 1] - edges[k])
+        return float(levels[k] + (levels[k + 1] - levels[k]) * tau * tau * (3 - 2 * tau))
+
+    return course
+
+
+def sneeze_time_courses(protocol, time_unit: float) -> dict:
+    """Fibre tension (units of E) of each group as a function of nondimensional time."""
+    durations = [protocol.osculum_contraction_s, protocol.inflation_s, protocol.canal_contraction_s,
+                 protocol.recovery_s]
+    osc = smooth_ramp([0, protocol.osculum_amplitude, protocol.osculum_amplitude, protocol.osculum_amplitude, 0],
+                      durations)
+    wall = smooth_ramp([0, 0, -protocol.inflation * protocol.wall_amplitude, protocol.wall_amplitude, 0], durations)
+    return {"osculum": lambda t: osc(t * time_unit), "wall": lambda t: wall(t * time_unit)}
+
+
+def sneeze_phase(protocol, t_seconds: float) -> str:
+    edges = np.cumsum([protocol.osculum_contraction_s, protocol.inflation_s, protocol.canal_contraction_s,
+                       protocol.recovery_s])
+    names = ("osculum contraction", "inflation", "canal contraction", "recovery")
+    k = int(np.searchsorted(edges, t_seconds, side="left"))
+    return names[min(k, 3)]
+
+
+class TissueMuscle(FibreMuscle):
+    """Fibre tension acting only in tissue (weight times the body indicator of the label)."""
+
+    def __init__(self, msh, fibres, width, time_courses, tissue):
+        super().__init__(msh, fibres, width, time_courses)
+        self.tissue = tissue
+
+    def stress(self, X, solid):
+        return self.tissue(X) * super().stress(X, solid)
+
+    def activation(self, X):
+        """Sum of tension times weight over the fibres (units of E), a scalar for output."""
+        from .fibres import activation_weight
+
+        return self.tissue(X) * sum(self.amplitude[f.group] * activation_weight(f, X, self.width) for f in self.fibres)
+
+
+def core_config(cfg: SneezeConfig, units: Units) -> Config:
+    """The model configuration of the time stepper, nondimensional."""
+    m = cfg.material
+    K_body = m.water_viscosity * m.g0_body ** 2 / m.permeability  # Pa s/m^2, K = mu g^2 / k
+    degree = cfg.fem.degree
+    return Config().replace(
+        model=dict(kind="doubly_incompressible", g0=m.g0_body, rho_f=1.0,
+                   rho_s0=m.tissue_density / m.water_density * (1 - m.g0_body), K=units.friction(K_body),
+                   alpha=1.0, beta=0.0, shear=m.shear_ratio, friction="kozeny_carman"),
+        muscle=dict(kind="none"),
+        domain=dict(dim=cfg.sponge.dim),
+        time=dict(t_end=cfg.end_time / units.time, dt=cfg.time.dt / units.time),
+        output=dict(interval=cfg.output.interval / units.time),
+        fem=dict(degree=degree, quadrature_degree=cfg.fem.quadrature_degree or 2 * degree),
+        solver={f.name: getattr(cfg.solver, f.name) for f in dataclasses.fields(cfg.solver)},
+    )
+
+
+def sneeze_boundary(sponge: SpongeMesh) -> BoundarySetup:
+    conditions = (
+        BoundaryCondition("substrate", "fluid", "no_slip"), BoundaryCondition("substrate", "solid", "no_slip"),
+        BoundaryCondition("bath_walls", "fluid", "free_slip"), BoundaryCondition("bath_walls", "solid", "free_slip"),
+        BoundaryCondition("bath_top", "fluid", "open"), BoundaryCondition("bath_top", "solid", "free_slip"),
+    )
+    return BoundarySetup(sponge.facet_tags, sponge.markers.facet_names(), conditions)
+
+
+class SneezeRun:
+    """The configured sneeze: mesh, model, stepper, diagnostics and output."""
+
+    def __init__(self, cfg: SneezeConfig, comm: MPI.Comm = MPI.COMM_WORLD, markers: Markers = Markers()):
+        self.cfg = cfg
+        self.comm = comm
+        self.units = Units(MM, cfg.material.tissue_modulus, cfg.material.water_density)
+        self.sponge = build_sponge_mesh(cfg.sponge, comm, markers, size_factor=cfg.mesh.size_factor,
+                                        msh_file=cfg.mesh.file or None)
+        msh = self.msh = self.sponge.mesh
+        geo, m = cfg.sponge, cfg.material
+        self.core = core_config(cfg, self.units)
+        self.tissue = lambda X: geo.body_indicator(X, UflSteps)  # noqa: E731
+        rho = m.tissue_density / m.water_density
+        material = BlendedMaterial(self.tissue,
+                                   body=UniformMaterial(m.g0_body, rho * (1 - m.g0_body), 1.0),
+                                   bath=UniformMaterial(m.g0_bath, rho * (1 - m.g0_bath), m.bath_stiffness))
+        self.fibres = geo.fibres()
+        self.muscle = TissueMuscle(msh, self.fibres, cfg.protocol.fibre_width,
+                                   sneeze_time_courses(cfg.protocol, self.units.time), self.tissue)
+        self.stepper = TimeStepper(self.core, msh, boundary=sneeze_boundary(self.sponge), material=material,
+                                   muscle=self.muscle)
+        self._compile_diagnostics()
+
+    # -- diagnostics ----------------------------------------------------------------------
+    def _compile_diagnostics(self):
+        st, model, msh = self.stepper, self.stepper.model, self.msh
+        dx = model.dx
+        markers = self.sponge.markers
+        dS = ufl.Measure("dS", domain=msh, subdomain_data=self.sponge.facet_tags)
+        ds = ufl.Measure("ds", domain=msh, subdomain_data=self.sponge.facet_tags)
+        up = ufl.unit_vector(msh.geometry.dim - 1, msh.geometry.dim)
+        n = ufl.FacetNormal(msh)
+
+        def forms(w):
+            f = Fields.of(w)
+            g = model.porosity(f)
+            chi = self.tissue(model.label(f))
+            return {
+                "osculum_flux": ufl.avg(g * ufl.dot(f.u_f, up)) * dS(markers.osculum),
+                "outflow_flux": g * ufl.dot(f.u_f, n) * ds(markers.bath_top),
+                "sponge_volume": chi * dx,
+                "solid_volume": (1 - g) * dx,
+                "sponge_solid": chi * (1 - g) * dx,
+                "sponge_outflow": -g * ufl.dot(f.u_f - f.u_s, ufl.grad(chi)) * dx,
+            }
+
+        self._state_forms = {k: fem.form(v) for k, v in forms(st.w).items()}
+        mid = Fields.of(st.w).midpoint(Fields.of(st.w_old))
+        g = model.porosity(mid)
+        chi = self.tissue(model.label(mid))
+        self._mid_forms = {
+            "osculum_flux": fem.form(ufl.avg(g * ufl.dot(mid.u_f, up)) * dS(markers.osculum)),
+            "outflow_flux": fem.form(g * ufl.dot(mid.u_f, n) * ds(markers.bath_top)),
+            "sponge_outflow": fem.form(-g * ufl.dot(mid.u_f - mid.u_s, ufl.grad(chi)) * dx),
+        }
+
+    def _integral(self, form) -> float:
+        return self.comm.allreduce(fem.assemble_scalar(form), op=MPI.SUM)
+
+    def state_integrals(self) -> dict[str, float]:
+        return {k: self._integral(f) for k, f in self._state_forms.items()}
+
+    def midpoint_fluxes(self) -> dict[str, float]:
+        return {k: self._integral(f) for k, f in self._mid_forms.items()}
+
+
+def _physical(row: dict, units: Units, dim: int) -> dict:
+    """Nondimensional diagnostics to physical units (volumes in mm^3; in 2D per mm of depth)."""
+    volume_mm3 = 1.0  # lengths are in mm already
+    momentum = units.density * MM ** 3 * MM / units.time  # kg m/s
+    energy = units.stress * MM ** 3  # J
+    out = {"t": row["t"] * units.time}
+    for key in ("expelled_volume", "outflow_volume", "sponge_volume", "solid_volume", "sponge_solid",
+                "water_left_sponge"):
+        out[key] = row[key] * volume_mm3
+    for key in ("M_s", "M_f", "M", "M_s_1", "M_f_1", "M_1", "M_s_2", "M_f_2", "M_2"):
+        if key in row:
+            out[key] = row[key] * momentum
+    out["E"] = row["E"] * energy
+    out["dissipation"] = row["dissipation"] * energy / units.time
+    out["muscle_power"] = row["muscle_power"] * energy / units.time
+    for key in ("osculum_tension", "wall_tension", "newton_iterations", "krylov_iterations"):
+        out[key] = row[key]
+    return out
+
+
+UNITS_NOTE = {"t": "s", "expelled_volume": "mm^3 (2D: mm^2, i.e. mm^3 per mm of depth)",
+              "outflow_volume": "mm^3", "sponge_volume": "mm^3", "solid_volume": "mm^3", "sponge_solid": "mm^3",
+              "water_left_sponge": "mm^3", "M_s": "kg m/s", "M_f": "kg m/s", "E": "J", "dissipation": "W",
+              "muscle_power": "W", "osculum_tension": "tissue modulus", "wall_tension": "tissue modulus"}
+
+
+@dataclasses.dataclass
+class SneezeResult:
+    series: dict  # physical units, complete on every rank
+    completed: bool
+    message: str
+    steps: int
+    wall_time: float
+    files: list
+
+
+class _Writers:
+    """XDMF time series (P1 at the vertices, readable by ParaView) of the fields."""
+
+    def __init__(self, run: SneezeRun, outdir: Path):
+        msh = run.msh
+        st = run.stepper
+        dim = msh.geometry.dim
+        self.run = run
+        P1v = fem.VectorFunctionSpace(msh, ("Lagrange", 1))
+        P1 = fem.FunctionSpace(msh, ("Lagrange", 1))
+        self.vectors = {name: fem.Function(P1v, name=name) for name in ("u_f", "u_s", "label_displacement")}
+        self.scalars = {name: fem.Function(P1, name=name) for name in ("mu", "g", "activation")}
+        f = Fields.of(st.w)
+        model = st.model
+        points = P1.element.interpolation_points()
+        self.expressions = {
+            "u_f": fem.Expression(f.u_f, P1v.element.interpolation_points()),
+            "u_s": fem.Expression(f.u_s, P1v.element.interpolation_points()),
+            "label_displacement": fem.Expression(f.xi, P1v.element.interpolation_points()),
+            "mu": fem.Expression(f.lam, points),
+            "g": fem.Expression(model.porosity(f), points),
+            "activation": fem.Expression(run.muscle.activation(model.label(f)), points),
+        }
+        self.path = outdir / "sneeze.xdmf"
+        self.file = io.XDMFFile(msh.comm, str(self.path), "w")
+        self.file.write_mesh(msh)
+        # the reference fibre field and its activation weight, once
+        fibre_file = io.XDMFFile(msh.comm, str(outdir / "fibres.xdmf"), "w")
+        fibre_file.write_mesh(msh)
+        a0 = fem.Function(P1v, name="fibre_direction")
+        weight = fem.Function(P1, name="fibre_weight")
+        coords = P1.tabulate_dof_coordinates()[:, :dim].T * 1.0  # mesh in mm: labels at t = 0
+        direction, w = reference_direction(run.fibres, coords, run.cfg.protocol.fibre_width)
+        tissue = run.cfg.sponge.body_indicator(coords, NumpySteps)
+        a0.x.array[:] = direction.T.reshape(-1)
+        weight.x.array[:] = w * tissue
+        fibre_file.write_function(a0, 0.0)
+        fibre_file.write_function(weight, 0.0)
+        fibre_file.close()
+        self.fibre_path = outdir / "fibres.xdmf"
+
+    def write(self, t_seconds: float) -> None:
+        for name, function in {**self.vectors, **self.scalars}.items():
+            function.interpolate(self.expressions[name])
+            self.file.write_function(function, t_seconds)
+
+    def close(self):
+        self.file.close()
+
+
+def run_sneeze(cfg: SneezeConfig, outdir: str | Path, comm: MPI.Comm = MPI.COMM_WORLD, progress: bool = True,
+               plots: bool = True) -> SneezeResult:
+    """Run the sneeze, writing XDMF, timeseries.csv, plots and the resolved config to ``outdir``."""
+    from .config import dumps_toml
+    from .progress import ProgressLine
+
+    start = time.perf_counter()
+    outdir = Path(outdir)
+    root = comm.rank == 0
+    if root:
+        outdir.mkdir(parents=True, exist_ok=True)
+        write_text(outdir / "config.toml", dumps_toml(cfg))
+    run = SneezeRun(cfg, comm)
+    st, units = run.stepper, run.units
+    dt = st.cfg.time.dt
+    steps = int(round(cfg.end_time / cfg.time.dt))
+    every = int(round(cfg.output.interval / cfg.time.dt))
+    writers = _Writers(run, outdir)
+    totals = dict(expelled_volume=0.0, outflow_volume=0.0, water_left_sponge=0.0)
+    rows = []
+    krylov = newton = 0
+
+    def record():
+        row = dict(st.diagnostics())
+        row.update(run.state_integrals())
+        row.update(totals, osculum_tension=run.muscle.tension("osculum", st.t),
+                   wall_tension=run.muscle.tension("wall", st.t), newton_iterations=newton, krylov_iterations=krylov)
+        rows.append(_physical(row, units, cfg.sponge.dim))
+        writers.write(st.t * units.time)
+        if root:  # flushed every output step, atomically
+            write_timeseries(outdir, {k: np.array([r[k] for r in rows]) for k in rows[0]})
+
+    dofs = st.W.dofmap.index_map.size_global * st.W.dofmap.index_map_bs
+    cells = comm.allreduce(run.msh.topology.index_map(run.msh.topology.dim).size_local, op=MPI.SUM)
+    if root and progress:
+        print(f"sneeze: {cfg.sponge.dim}D, {cells} cells, {dofs} unknowns, {steps} steps of {cfg.time.dt:g} s "
+              f"on {comm.size} rank(s); time unit {units.time:.3g} s", flush=True)
+    record()
+    line = ProgressLine("sneeze", cfg.end_time, every=5.0, enabled=progress and root)
+    completed, message = True, "completed"
+    for n in range(1, steps + 1):
+        try:
+            report = st.step()
+        except SolverError as err:
+            completed, message = False, (f"stopped at t = {st.t * units.time:.4g} s (step {n}): {err}; "
+                                         f"outputs up to t = {rows[-1]['t']:.4g} s kept")
+            break
+        flux = run.midpoint_fluxes()
+        totals["expelled_volume"] += dt * flux["osculum_flux"]
+        totals["outflow_volume"] += dt * flux["outflow_flux"]
+        totals["water_left_sponge"] += dt * flux["sponge_outflow"]
+        newton, krylov = report.iterations, report.linear_iterations
+        if n % every == 0 or n == steps:
+            record()
+        t_s = st.t * units.time
+        line.update(t_s, f"step {n}/{steps}, dt {cfg.time.dt:g} s, {sneeze_phase(cfg.protocol, t_s)}, "
+                         f"Newton {report.iterations}, Krylov {report.linear_iterations}, "
+                         f"Jacobians {st.jacobian_updates}")
+    writers.close()
+    series = {k: np.array([r[k] for r in rows]) for k in rows[0]}
+    files = [outdir / "timeseries.csv", writers.path, writers.fibre_path, outdir / "config.toml"]
+    if root:
+        write_text(outdir / "units.json", json.dumps(UNITS_NOTE, indent=1) + "\n")
+        files.append(outdir / "units.json")
+        if plots:
+            files += plot_sneeze(series, outdir, cfg)
+    files += snapshot_plots(run, outdir) if plots and cfg.output.snapshots and cfg.sponge.dim == 2 else []
+    wall = time.perf_counter() - start
+    line.update(st.t * units.time, f"{message}, wall time {wall:.1f} s", force=True)
+    return SneezeResult(series, completed, message, st.step_index, wall, files)
+
+
+def plot_sneeze(series: dict, outdir: Path, cfg: SneezeConfig) -> list[Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    t = series["t"]
+    fig, axes = plt.subplots(3, 1, figsize=(7, 8), sharex=True)
+    axes[0].plot(t, series["expelled_volume"], label="through the osculum")
+    axes[0].plot(t, series["water_left_sponge"], "--", label="left the body (seepage flux)")
+    axes[0].plot(t, series["sponge_volume"][0] - series["sponge_volume"], ":", label="decrease of sponge volume")
+    axes[0].set_ylabel("water volume [mm^3]")
+    axes[0].legend()
+    axes[1].plot(t, series["sponge_volume"])
+    axes[1].set_ylabel("sponge volume [mm^3]")
+    axes[2].plot(t, series["osculum_tension"], label="osculum fibres")
+    axes[2].plot(t, series["wall_tension"], label="wall fibres")
+    axes[2].set_ylabel("tension / E")
+    axes[2].set_xlabel("t [s]")
+    axes[2].legend()
+    unit = "mm^2 (per mm depth)" if cfg.sponge.dim == 2 else "mm^3"
+    fig.suptitle(f"sponge sneeze, {cfg.sponge.dim}D (volumes in {unit})")
+    fig.tight_layout()
+    path = outdir / "sneeze_volumes.png"
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png", dpi=110)
+    plt.close(fig)
+    return [path]
+
+
+def snapshot_plots(run: SneezeRun, outdir: Path) -> list[Path]:
+    """The last state's water speed and direction (2D), gathered on rank 0."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import matplotlib.tri as mtri
+
+    st = run.stepper
+    P1v = fem.VectorFunctionSpace(run.msh, ("Lagrange", 1))
+    u = fem.Function(P1v)
+    u.interpolate(fem.Expression(Fields.of(st.w).u_f, P1v.element.interpolation_points()))
+    owned = P1v.dofmap.index_map.size_local
+    xy = P1v.tabulate_dof_coordinates()[:owned, :2]
+    values = u.x.array.reshape(-1, 2)[:owned]
+    xy_all, v_all = run.comm.gather(xy, root=0), run.comm.gather(values, root=0)
+    if run.comm.rank != 0:
+        return []
+    xy, values = np.concatenate(xy_all), np.concatenate(v_all)
+    speed = np.linalg.norm(values, axis=1) * run.units.length / run.units.time * 1e6  # um/s
+    tri = mtri.Triangulation(xy[:, 0], xy[:, 1])
+    fig, ax = plt.subplots(figsize=(7, 6))
+    shade = ax.tricontourf(tri, speed, levels=30, cmap="viridis")
+    fig.colorbar(shade, ax=ax, label="water speed [um/s]")
+    pick = np.random.default_rng(0).choice(len(xy), size=min(600, len(xy)), replace=False)
+    ax.quiver(xy[pick, 0], xy[pick, 1], values[pick, 0], values[pick, 1], color="w", scale_units="xy")
+    geo = run.cfg.sponge
+    w, a, h = 0.5 * geo.body_width, geo.atrium_half_width, geo.body_height
+    ax.plot([-w, -w, -a, -a], [0, h, h, geo.base_thickness], "r-", lw=1)
+    ax.plot([w, w, a, a], [0, h, h, geo.base_thickness], "r-", lw=1)
+    ax.plot([-a, a], [geo.base_thickness] * 2, "r-", lw=1)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [mm]")
+    ax.set_ylabel("y [mm]")
+    t_s = st.t * run.units.time
+    ax.set_title(f"water flow at t = {t_s:.0f} s ({sneeze_phase(run.cfg.protocol, t_s)})")
+    path = outdir / f"flow_t{t_s:07.1f}s.png"
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png", dpi=110)
+    plt.close(fig)
+    return [path]

@@ -1,0 +1,190 @@
+"""Configuration of the sponge sneeze (``porodolfinx sneeze``), in physical units.
+
+Lengths in mm, times in s, stresses in Pa, densities in kg/m^3, viscosity in Pa s,
+permeability in m^2. The solver nondimensionalises with the length unit 1 mm, the
+tissue modulus and the water density (time unit: 1 mm sqrt(rho_water / E_tissue)).
+Values with no measurement for Ephydatia muelleri are marked ASSUMED; see
+docs/sneeze_parameters.md for the table and sources.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+from geometry.sponge import SpongeGeometry
+
+from .config import FemConfig, SolverConfig, _require, _require_finite
+
+
+@dataclasses.dataclass(frozen=True)
+class MaterialSection:
+    """Tissue and water.
+
+    tissue_modulus: E of the tissue, Pa (ASSUMED: soft mesohyl, order 1e2 Pa);
+    shear_ratio: shear modulus / E in the potential (ASSUMED 0.5);
+    g0_body: porosity of the tissue (ASSUMED 0.6); g0_bath: of the bath (a trace of solid
+    so that the matrix fields are defined everywhere, 0.99);
+    tissue_density: 1100 kg/m^3 (ASSUMED, cells slightly denser than water);
+    water_density 1000 kg/m^3, water_viscosity 1e-3 Pa s (water at 20 C);
+    permeability: of the tissue, m^2 (ASSUMED 1e-10, canals of tens of um);
+    bath_stiffness: modulus of the bath's trace solid relative to the tissue (0.01).
+    """
+
+    tissue_modulus: float = 100.0
+    shear_ratio: float = 0.5
+    g0_body: float = 0.6
+    g0_bath: float = 0.99
+    tissue_density: float = 1100.0
+    water_density: float = 1000.0
+    water_viscosity: float = 1e-3
+    permeability: float = 1e-10
+    bath_stiffness: float = 0.01
+
+    def __post_init__(self):
+        _require_finite("material", self)
+        for key in ("tissue_modulus", "tissue_density", "water_density", "water_viscosity", "permeability",
+                    "bath_stiffness"):
+            _require(getattr(self, key) > 0, "material", key, getattr(self, key), "must be > 0")
+        _require(self.shear_ratio >= 0, "material", "shear_ratio", self.shear_ratio, "must be >= 0")
+        for key in ("g0_body", "g0_bath"):
+            _require(0 < getattr(self, key) < 1, "material", key, getattr(self, key), f"must satisfy 0 < {key} < 1")
+        _require(self.g0_bath > self.g0_body, "material", "g0_bath", self.g0_bath,
+                 f"must exceed g0_body = {self.g0_body} (the bath is mostly water)")
+
+
+@dataclasses.dataclass(frozen=True)
+class ProtocolSection:
+    """The sneeze (Elliott & Leys 2007): osculum contraction, inflation, canal contraction,
+    recovery, each phase a smooth (C1) ramp between the levels below.
+
+    osculum_amplitude, wall_amplitude: peak fibre tension / tissue modulus;
+    inflation: wall tension during inflation as a fraction of -wall_amplitude (expansion);
+    *_s: phase durations in s; fibre_width: activation width around a fibre, mm.
+    """
+
+    osculum_amplitude: float = 0.2
+    wall_amplitude: float = 0.3
+    inflation: float = 0.3
+    osculum_contraction_s: float = 60.0
+    inflation_s: float = 120.0
+    canal_contraction_s: float = 180.0
+    recovery_s: float = 240.0
+    fibre_width: float = 0.15
+
+    def __post_init__(self):
+        _require_finite("protocol", self)
+        for key in ("osculum_amplitude", "wall_amplitude", "inflation"):
+            _require(getattr(self, key) >= 0, "protocol", key, getattr(self, key), "must be >= 0")
+        for key in ("osculum_contraction_s", "inflation_s", "canal_contraction_s", "recovery_s", "fibre_width"):
+            _require(getattr(self, key) > 0, "protocol", key, getattr(self, key), "must be > 0")
+
+    @property
+    def duration(self) -> float:
+        return self.osculum_contraction_s + self.inflation_s + self.canal_contraction_s + self.recovery_s
+
+
+@dataclasses.dataclass(frozen=True)
+class MeshSection:
+    """size_factor scales every mesh size (1: the default mesh); file: a .msh to read if it
+    exists, else to write after building ("" : none)."""
+
+    size_factor: float = 1.0
+    file: str = ""
+
+    def __post_init__(self):
+        _require_finite("mesh", self)
+        _require(0.2 <= self.size_factor <= 10, "mesh", "size_factor", self.size_factor,
+                 "must satisfy 0.2 <= size_factor <= 10")
+
+
+@dataclasses.dataclass(frozen=True)
+class SneezeTimeSection:
+    """t_end (s; 0: the whole protocol) and the fixed step dt (s)."""
+
+    t_end: float = 0.0
+    dt: float = 10.0
+
+    def __post_init__(self):
+        _require_finite("time", self)
+        _require(self.dt > 0, "time", "dt", self.dt, "must be > 0")
+        _require(self.t_end >= 0, "time", "t_end", self.t_end, "must be >= 0 (0: the whole protocol)")
+
+
+@dataclasses.dataclass(frozen=True)
+class SneezeOutputSection:
+    """interval: s between XDMF frames and time-series rows; snapshots: flow pictures."""
+
+    interval: float = 30.0
+    snapshots: int = 4
+
+    def __post_init__(self):
+        _require_finite("output", self)
+        _require(self.interval > 0, "output", "interval", self.interval, "must be > 0")
+        _require(self.snapshots >= 0, "output", "snapshots", self.snapshots, "must be an integer >= 0")
+
+
+@dataclasses.dataclass(frozen=True)
+class SneezeFem(FemConfig):
+    """As [fem]; quadrature 0 chooses 2 m (the sneeze is smooth and quasi-static)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class SneezeSolver(SolverConfig):
+    """As [solver], with a modified Newton (kept Jacobian) and tolerances for O(1e-4) fields."""
+
+    atol: float = 1e-12
+    rtol: float = 1e-10
+    max_iterations: int = 40
+    reuse_jacobian: bool = True
+    prefix: str = "porodolfinx_sneeze_"
+
+
+SNEEZE_SECTIONS: dict[str, type] = {
+    "sponge": SpongeGeometry,
+    "material": MaterialSection,
+    "protocol": ProtocolSection,
+    "mesh": MeshSection,
+    "time": SneezeTimeSection,
+    "output": SneezeOutputSection,
+    "fem": SneezeFem,
+    "solver": SneezeSolver,
+}
+
+
+@dataclasses.dataclass(frozen=True)
+class SneezeConfig:
+    sponge: SpongeGeometry = SpongeGeometry()
+    material: MaterialSection = MaterialSection()
+    protocol: ProtocolSection = ProtocolSection()
+    mesh: MeshSection = MeshSection()
+    time: SneezeTimeSection = SneezeTimeSection()
+    output: SneezeOutputSection = SneezeOutputSection()
+    fem: SneezeFem = SneezeFem()
+    solver: SneezeSolver = SneezeSolver()
+
+    def __post_init__(self):
+        t_end = self.end_time
+        _require(t_end >= self.time.dt, "time", "t_end", t_end, f"must be >= dt = {self.time.dt!r}")
+        for key, section, value in (("t_end", "time", t_end), ("interval", "output", self.output.interval)):
+            ratio = value / self.time.dt
+            _require(abs(ratio - round(ratio)) <= 1e-9 * max(1.0, ratio), section, key, value,
+                     f"must be a whole multiple of [time] dt = {self.time.dt!r}")
+
+    @property
+    def end_time(self) -> float:
+        return self.time.t_end or self.protocol.duration
+
+    def to_dict(self) -> dict[str, dict]:
+        return dataclasses.asdict(self)
+
+    def replace(self, **sections: dict) -> "SneezeConfig":
+        updated = {name: dataclasses.replace(getattr(self, name), **values) for name, values in sections.items()}
+        return dataclasses.replace(self, **updated)
+
+
+def load_sneeze_config(path, overrides: dict | None = None) -> SneezeConfig:
+    """A partial TOML file completed from the defaults; ``overrides`` as ``{section: {key: value}}``."""
+    from .config import load_config
+
+    cfg = load_config(path, SNEEZE_SECTIONS, SneezeConfig)
+    return cfg.replace(**overrides) if overrides else cfg
