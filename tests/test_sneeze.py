@@ -6,10 +6,10 @@ import pytest
 
 from porodolfinx.sneeze import run_sneeze
 from porodolfinx.sneeze_config import SneezeConfig
-from tests.helpers import REPO
+from conftest import REPO
 
 COARSE = SneezeConfig().replace(mesh=dict(size_factor=3.0), time=dict(dt=20.0), output=dict(interval=60.0))
-REFERENCE = f"{REPO}/tests/data/sneeze_coarse.npz"  # regenerate: /usr/bin/python3 tests/data/regenerate.py
+REFERENCE = REPO / "tests" / "data" / "sneeze_coarse.npz"  # regenerate: /usr/bin/python3 tests/data/regenerate.py
 PINNED = ("expelled_volume", "sponge_volume", "E", "water_left_sponge")
 
 

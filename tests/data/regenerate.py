@@ -7,6 +7,8 @@ Run only when a change of results is intended, and explain the change in the com
 
 from pathlib import Path
 
+import sys
+
 import numpy as np
 
 from porodolfinx.config import Config
@@ -58,7 +60,8 @@ def sneeze_reference() -> None:
     import tempfile
 
     from porodolfinx.sneeze import run_sneeze
-    from tests.test_sneeze import COARSE, PINNED
+    sys.path.insert(0, str(HERE.parent))
+    from test_sneeze import COARSE, PINNED
 
     with tempfile.TemporaryDirectory() as tmp:
         series = run_sneeze(COARSE, tmp, progress=False, plots=False).series
