@@ -88,16 +88,25 @@ def facets_by_normal_axis(msh, facets, name: str) -> dict[int, np.ndarray]:
     return {a: facets[axis == a] for a in range(dim)}
 
 
-def dirichlet_conditions(V, msh, setup: BoundarySetup, doubly: bool) -> list:
-    """The Dirichlet conditions of ``setup`` on the mixed space ``V`` (the MPC's space)."""
+def dirichlet_conditions(V, msh, setup: BoundarySetup, doubly: bool, W=None) -> list:
+    """The Dirichlet conditions of ``setup`` on the mixed space ``V`` (the MPC's space).
+
+    Dofs are located on ``W`` (the mixed space the MPC was built from; default ``V``):
+    collapsing sub-spaces of an MPC's space crashes under MPI, and the two spaces share the
+    numbering of every dof that ``W`` knows.
+    """
     fdim = msh.topology.dim - 1
     dim = msh.geometry.dim
+    W = V if W is None else W
     bcs = []
 
-    def zero_on(sub, facets):
-        space, _ = sub.collapse()
-        dofs = fem.locate_dofs_topological((sub, space), fdim, facets)
-        bcs.append(fem.dirichletbc(fem.Function(space), dofs, sub))
+    def zero_on(sub_path, facets):
+        sub_V, sub_W = V, W
+        for i in sub_path:
+            sub_V, sub_W = sub_V.sub(i), sub_W.sub(i)
+        space, _ = sub_W.collapse()
+        dofs = fem.locate_dofs_topological((sub_W, space), fdim, facets)
+        bcs.append(fem.dirichletbc(fem.Function(space), dofs, sub_V))
 
     for condition in setup.conditions:
         tag = setup.tag(condition.marker)
@@ -106,17 +115,17 @@ def dirichlet_conditions(V, msh, setup: BoundarySetup, doubly: bool) -> list:
             if not doubly:
                 raise BoundaryError(f"[boundary] {condition.marker}: kind 'open' needs the doubly incompressible "
                                     "model (it prescribes the multiplier mu)")
-            zero_on(V.sub(MULTIPLIER), facets)
+            zero_on((MULTIPLIER,), facets)
             for c in range(dim):
-                zero_on(V.sub(FLUID_LABEL).sub(c), facets)
+                zero_on((FLUID_LABEL, c), facets)
             continue
         # the solid label moves as the solid does: anchored (X = x) or sliding along the wall (X . n = x . n)
-        fields = [V.sub(FIELD_OF_PHASE[condition.phase])] + ([V.sub(SOLID_LABEL)] if condition.phase == "solid" else [])
+        fields = [FIELD_OF_PHASE[condition.phase]] + ([SOLID_LABEL] if condition.phase == "solid" else [])
         for field in fields:
             if condition.kind == "no_slip":
                 for c in range(dim):
-                    zero_on(field.sub(c), facets)
+                    zero_on((field, c), facets)
             else:
                 for c, normal_facets in facets_by_normal_axis(msh, facets, condition.marker).items():
-                    zero_on(field.sub(c), normal_facets)
+                    zero_on((field, c), normal_facets)
     return bcs

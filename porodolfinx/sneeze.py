@@ -346,6 +346,8 @@ def run_sneeze(cfg: SneezeConfig, outdir: str | Path, comm: MPI.Comm = MPI.COMM_
         print(f"sneeze: {cfg.sponge.dim}D, {cells} cells, {dofs} unknowns, {steps} steps of {cfg.time.dt:g} s "
               f"on {comm.size} rank(s); time unit {units.time:.3g} s", flush=True)
     record()
+    snapshot_steps = _snapshot_steps(cfg) if plots and cfg.sponge.dim == 2 else set()
+    snapshots = []
     line = ProgressLine("sneeze", cfg.end_time, every=5.0, enabled=progress and root)
     completed, message = True, "completed"
     for n in range(1, steps + 1):
@@ -362,6 +364,8 @@ def run_sneeze(cfg: SneezeConfig, outdir: str | Path, comm: MPI.Comm = MPI.COMM_
         newton, krylov = report.iterations, report.linear_iterations
         if n % every == 0 or n == steps:
             record()
+        if n in snapshot_steps:
+            snapshots += snapshot_plots(run, outdir)
         t_s = st.t * units.time
         line.update(t_s, f"step {n}/{steps}, dt {cfg.time.dt:g} s, {sneeze_phase(cfg.protocol, t_s)}, "
                          f"Newton {report.iterations}, Krylov {report.linear_iterations}, "
@@ -374,10 +378,20 @@ def run_sneeze(cfg: SneezeConfig, outdir: str | Path, comm: MPI.Comm = MPI.COMM_
         files.append(outdir / "units.json")
         if plots:
             files += plot_sneeze(series, outdir, cfg)
-    files += snapshot_plots(run, outdir) if plots and cfg.output.snapshots and cfg.sponge.dim == 2 else []
+    files += snapshots
     wall = time.perf_counter() - start
     line.update(st.t * units.time, f"{message}, wall time {wall:.1f} s", force=True)
     return SneezeResult(series, completed, message, st.step_index, wall, files)
+
+
+def _snapshot_steps(cfg: SneezeConfig) -> set[int]:
+    """Steps at the middle of the first ``snapshots`` phases of the protocol that the run reaches."""
+    p = cfg.protocol
+    durations = [p.osculum_contraction_s, p.inflation_s, p.canal_contraction_s, p.recovery_s]
+    starts = np.concatenate([[0.0], np.cumsum(durations)[:-1]])
+    times = [start + 0.5 * length for start, length in zip(starts, durations)][:cfg.output.snapshots]
+    steps = int(round(cfg.end_time / cfg.time.dt))
+    return {max(1, int(round(t / cfg.time.dt))) for t in times if t <= cfg.end_time} & set(range(1, steps + 1))
 
 
 def plot_sneeze(series: dict, outdir: Path, cfg: SneezeConfig) -> list[Path]:
@@ -411,7 +425,7 @@ def plot_sneeze(series: dict, outdir: Path, cfg: SneezeConfig) -> list[Path]:
 
 
 def snapshot_plots(run: SneezeRun, outdir: Path) -> list[Path]:
-    """The last state's water speed and direction (2D), gathered on rank 0."""
+    """The current water speed and direction (2D), gathered on rank 0 (collective)."""
     import matplotlib
 
     matplotlib.use("Agg")

@@ -146,15 +146,15 @@ class TimeStepper:
             def at_pin(x):
                 return np.isclose(np.linalg.norm(x[:msh.geometry.dim].T - pin, axis=1), 0.0)
 
-            Q, _ = space.sub(4).collapse()
-            pin_dofs = fem.locate_dofs_geometrical((space.sub(4), Q), at_pin)
+            Q, _ = self.W.sub(4).collapse()  # collapsing the MPC's space crashes under MPI
+            pin_dofs = fem.locate_dofs_geometrical((self.W.sub(4), Q), at_pin)
             if self.comm.allreduce(len(pin_dofs[0]), op=MPI.SUM) == 0:
                 raise ValueError(f"no multiplier dof at the pin point {pin_point}")
             bcs.append(fem.dirichletbc(fem.Function(Q), pin_dofs, space.sub(4)))
         if self.boundary is not None:
             from .boundary import dirichlet_conditions
 
-            bcs += dirichlet_conditions(space, self.msh, self.boundary, doubly)
+            bcs += dirichlet_conditions(space, self.msh, self.boundary, doubly, W=self.W)
         return bcs
 
     def _scalar_subspaces(self):

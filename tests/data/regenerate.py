@@ -5,9 +5,8 @@
 Run only when a change of results is intended, and explain the change in the commit.
 """
 
-from pathlib import Path
-
 import sys
+from pathlib import Path
 
 import numpy as np
 
