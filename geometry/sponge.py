@@ -297,6 +297,22 @@ def _size_field(geo: SpongeGeometry, fibre_curves: dict, size_factor: float) -> 
         gmsh.option.setNumber(f"Mesh.{option}", 0)
 
 
+def physical_groups(msh_file) -> set[tuple[int, int]]:
+    """(dim, id) of every physical group in a .msh file (serial; leaves gmsh's model as it was)."""
+    if gmsh is None:
+        raise GeometryError("gmsh is not available (install python3-gmsh)")
+    gmsh.initialize()
+    gmsh.option.setNumber("General.Terminal", 0)
+    gmsh.model.add("probe")
+    try:
+        gmsh.merge(str(msh_file))
+        return set(gmsh.model.getPhysicalGroups())
+    except Exception as err:  # gmsh raises a bare Exception for unreadable files
+        raise GeometryError(f"[mesh] file = {str(msh_file)!r}: gmsh cannot read it ({err})") from None
+    finally:
+        gmsh.model.remove()
+
+
 @dataclasses.dataclass
 class SpongeMesh:
     """The distributed mesh, its tags and the geometry that made it."""

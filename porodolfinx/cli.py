@@ -24,10 +24,35 @@ def _error(message: str) -> int:
     return EXIT_BAD_INPUT
 
 
+SNEEZE_ONLY_SECTIONS = ("sponge", "material", "protocol", "mesh", "boundary")
+
+
+def _is_sneeze_config(path) -> bool:
+    import tomllib
+
+    if path is None or not Path(path).is_file():
+        return False
+    try:
+        data = tomllib.loads(Path(path).read_text())
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError):
+        return False  # load_config reports it
+    return any(section in data for section in SNEEZE_ONLY_SECTIONS)
+
+
 def _cmd_validate(args) -> int:
-    cfg = load_config(args.config)
     from .parallel import root_print
 
+    if args.sneeze or _is_sneeze_config(args.config):
+        from .sneeze_config import load_sneeze_config
+
+        cfg = load_sneeze_config(args.config)
+        root_print(f"{args.config or '(defaults)'}: valid sneeze configuration ({cfg.sponge.dim}D, "
+                   f"t_end = {cfg.end_time:g} s, dt = {cfg.time.dt:g} s)")
+        return EXIT_OK
+    cfg = load_config(args.config)
+    from .timestepping import step_counts
+
+    step_counts(cfg)
     root_print(f"{args.config or '(defaults)'}: valid ({cfg.model.kind}, muscle {cfg.muscle.kind}, "
                f"{cfg.domain.cells} cells, t_end = {cfg.time.t_end})")
     return EXIT_OK
@@ -59,8 +84,12 @@ def _cmd_run(args) -> int:
     from .interval import solve_interval
     from .parallel import root_print, world
 
+    from .checkpoint import StopRequest
+
     comm = world()
-    solution = solve_interval(cfg, comm, progress=not args.quiet)
+    with StopRequest() as stop:  # SIGINT/SIGTERM: finish the step, write a checkpoint, exit
+        solution = solve_interval(cfg, comm, progress=not args.quiet, checkpoint_dir=args.output,
+                                  restart=args.restart, stop=stop)
     if comm.rank == 0:
         from .output1d import write_1d_results
 
@@ -116,9 +145,13 @@ def build_parser() -> argparse.ArgumentParser:
         p.set_defaults(func=func)
         return p
 
-    add("run", _cmd_run, "solve the model with FEniCSx on the periodic interval [-L, L) (MPI-parallel)")
+    run = add("run", _cmd_run, "solve the model with FEniCSx on the periodic interval [-L, L) (MPI-parallel)")
+    run.add_argument("--restart", type=Path, default=None, metavar="DIR",
+                     help="continue from the checkpoint in DIR/checkpoint (same number of MPI ranks)")
     add("reduced1d", _cmd_reduced1d, "solve the paper's reduced 1D equations for the back-to-labels maps")
-    add("validate", _cmd_validate, "check a configuration file and exit", output=False)
+    validate = add("validate", _cmd_validate, "check a configuration file (run or sneeze) and exit", output=False)
+    validate.add_argument("--sneeze", action="store_true",
+                          help="check as a sneeze configuration (automatic when it has a sneeze-only section)")
     sneeze = add("sneeze", _cmd_sneeze, "a sponge in its water bath contracts and expels water (2D or 3D, MPI-parallel)")
     sneeze.add_argument("--dim", type=int, choices=(2, 3), default=None, help="2D section (default) or coarse 3D")
     return parser

@@ -23,6 +23,7 @@ import typing
 from pathlib import Path
 
 MODEL_KINDS = ("compressible_matrix", "doubly_incompressible")
+POTENTIAL_KINDS = ("paper",)  # names of porodolfinx.potentials.POTENTIALS
 FRICTION_KINDS = ("constant", "kozeny_carman")
 LINEAR_SOLVERS = ("mumps", "petsc_options")
 MUSCLE_KINDS = ("pulse", "travelling", "patch", "none")
@@ -71,6 +72,8 @@ class ModelConfig:
             body strained along one axis reproduces the 1D model exactly only with shear = 0).
     friction: "constant" (K) or "kozeny_carman" (K (1-g)^2 g0 / ((1-g0)^2 g), equal to K
             at g = g0; FEniCSx solvers only).
+    potential: the potential V(b, g) of the FEniCSx solvers ("paper": `_sp_potential_0` and its
+            frame-indifferent form, see porodolfinx.potentials).
     """
 
     kind: str = "compressible_matrix"
@@ -82,10 +85,12 @@ class ModelConfig:
     beta: float = 1.0
     shear: float = 0.5
     friction: str = "constant"
+    potential: str = "paper"
 
     def __post_init__(self):
         _require_finite("model", self)
         _require_choice("model", "kind", self.kind, MODEL_KINDS)
+        _require_choice("model", "potential", self.potential, POTENTIAL_KINDS)
         _require_choice("model", "friction", self.friction, FRICTION_KINDS)
         _require(self.shear >= 0.0, "model", "shear", self.shear, "must be >= 0")
         _require(0.0 < self.g0 < 1.0, "model", "g0", self.g0, "must satisfy 0 < g0 < 1")
@@ -181,13 +186,18 @@ class TimeConfig:
 
 @dataclasses.dataclass(frozen=True)
 class OutputConfig:
-    """Time between saved outputs; the first output is at t = 0."""
+    """Time between saved outputs (the first output is at t = 0); checkpoint_every: steps
+    between checkpoints of the FEniCSx solver (0: only when a run stops early; with adaptive
+    steps, a checkpoint at every output time)."""
 
     interval: float = 0.1
+    checkpoint_every: int = 0
 
     def __post_init__(self):
         _require_finite("output", self)
         _require(self.interval > 0.0, "output", "interval", self.interval, "must be > 0")
+        _require(self.checkpoint_every >= 0, "output", "checkpoint_every", self.checkpoint_every,
+                 "must be an integer >= 0 (0: only when the run stops early)")
 
 
 @dataclasses.dataclass(frozen=True)

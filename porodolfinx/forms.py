@@ -38,7 +38,7 @@ from .friction import friction_law
 from .kinematics import LabelKinematics, porosity_from_fluid_label, solid_fraction
 from .materials import UniformMaterial
 from .muscle import LabelMuscle
-from .potentials import PaperPotential, stress_and_pressure
+from .potentials import potential_from_config, stress_and_pressure
 
 
 @dataclasses.dataclass(frozen=True)
@@ -79,7 +79,7 @@ class PorousModel:
         self.rho_f = m.rho_f
         self.material = material or UniformMaterial(g0=m.g0, rho_s0=m.rho_s0)
         self.friction = friction_law(m)
-        self.potential = PaperPotential(alpha=m.alpha, beta=m.beta, shear=m.shear, g0=m.g0)
+        self.potential = potential_from_config(m)
         self.muscle = muscle or LabelMuscle(cfg.muscle, cfg.domain, msh)
         self.outflow = outflow
         self.dim = msh.geometry.dim

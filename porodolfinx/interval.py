@@ -125,71 +125,130 @@ def interval_stepper(cfg: Config, comm: MPI.Comm = MPI.COMM_WORLD) -> TimeSteppe
     return stepper
 
 
-def solve_interval(cfg: Config, comm: MPI.Comm = MPI.COMM_WORLD, progress: bool = True) -> FemSolution1D:
-    """Run the FEniCSx interval mode for ``cfg``; on rank 0 the result holds every output."""
+PROFILE_FIELDS = ((0, "xi"), (1, "phi"), (3, "u_s"), (2, "u_f"))
+
+
+def solve_interval(cfg: Config, comm: MPI.Comm = MPI.COMM_WORLD, progress: bool = True, checkpoint_dir=None,
+                   restart=None, stop=None, stop_after_steps: int | None = None) -> FemSolution1D:
+    """Run the FEniCSx interval mode for ``cfg``; on rank 0 the result holds every output.
+
+    ``checkpoint_dir``: where checkpoints go (every ``[output] checkpoint_every`` steps, and
+    with the last good state when the run stops early); ``restart``: a directory with a
+    checkpoint to continue from; ``stop``: a :class:`porodolfinx.checkpoint.StopRequest`
+    (SIGINT/SIGTERM); ``stop_after_steps``: stop as if signalled after that many steps.
+    """
+    from .checkpoint import read_meta, restore_checkpoint, write_checkpoint
+    from .config import dumps_toml
+
     steps, every = step_counts(cfg)
+    config_text = dumps_toml(cfg)
     stepper = interval_stepper(cfg, comm)
     sampler = VertexSampler(stepper, cfg.domain.L, 2 * cfg.domain.L / cfg.domain.cells)
     root = comm.rank == 0
-    rows, profiles = [], {name: [] for name in ("xi", "phi", "u_s", "u_f")}
-    work_dissipated = work_muscle = 0.0
-    newton_total = 0
+    rows, profiles = [], {name: [] for _, name in PROFILE_FIELDS}
+    acc = dict(work_dissipated=0.0, work_muscle=0.0, newton_total=0, dt=cfg.time.dt, rejected=0)
 
     def record(newton_its: int, dt: float, rejected_steps: int = 0):
         row = stepper.diagnostics()
-        row.update(work_dissipated=work_dissipated, work_muscle=work_muscle, newton_iterations=newton_its, dt=dt,
-                   rejected_steps=rejected_steps)
+        row.update(work_dissipated=acc["work_dissipated"], work_muscle=acc["work_muscle"],
+                   newton_iterations=newton_its, dt=dt, rejected_steps=rejected_steps)
         rows.append(row)
-        for i, name in ((0, "xi"), (1, "phi"), (3, "u_s"), (2, "u_f")):
+        for i, name in PROFILE_FIELDS:
             values = sampler(i)
             if root:
                 profiles[name].append(values)
 
-    record(0, cfg.time.dt)
+    def checkpoint():
+        if checkpoint_dir is None:
+            return None
+        arrays = {name: np.array(values) for name, values in profiles.items()} if root else {}
+        return write_checkpoint(checkpoint_dir, stepper, config_text, arrays, dict(rows=rows, acc=acc))
+
+    if restart is not None:
+        meta = read_meta(restart, comm)
+        _check_same_config(meta["config"], cfg, restart)
+        arrays = restore_checkpoint(restart, stepper, meta)
+        rows[:] = meta["driver"]["rows"]
+        acc.update(meta["driver"]["acc"])
+        if root:
+            profiles.update({name: list(arrays[name]) for name in profiles})
+    else:
+        record(0, cfg.time.dt)
     line = ProgressLine(f"run {cfg.model.kind}", cfg.time.t_end, enabled=progress and root)
     completed, message = True, "completed"
+    taken = 0
+
+    def stop_now() -> bool:
+        signalled = stop is not None and stop.requested(comm)
+        return signalled or (stop_after_steps is not None and taken >= stop_after_steps)
+
+    def stopped_early(reason: str) -> str:
+        where = checkpoint()
+        kept = f"outputs up to t = {rows[-1]['t']:.6g} kept"
+        if where is not None:
+            kept += f"; checkpoint of t = {stepper.t:.6g} in {where}"
+        return f"{reason}; {kept}"
+
+    interrupted = False
     if cfg.time.adaptive:
-        dt, rejected = cfg.time.dt, 0
         for target in output_times(cfg.time.t_end, cfg.output.interval)[1:]:
+            if target <= stepper.t + 1e-12 * max(1.0, target):
+                continue  # reached before the restart
             while stepper.t < target - 1e-12 * max(1.0, target):
                 limit = target - stepper.t
                 try:
-                    step = adaptive_advance(stepper, dt, limit)
+                    step = adaptive_advance(stepper, acc["dt"], limit)
                 except SolverError as err:
                     completed = False
-                    message = (f"stopped at t = {stepper.t:.6g}: {err}; outputs up to t = {rows[-1]['t']:.6g} kept")
+                    message = stopped_early(f"stopped at t = {stepper.t:.6g}: {err}")
                     break
                 if step.dt >= limit * (1 - 1e-12):
                     stepper.t = target  # land exactly on the output time; keep the proposed dt
                 else:
-                    dt = step.dt_next
-                rejected += step.rejected
-                newton_total += step.newton_iterations
-                work_dissipated += step.work_dissipated
-                work_muscle += step.work_muscle
+                    acc["dt"] = step.dt_next
+                acc["rejected"] += step.rejected
+                acc["newton_total"] += step.newton_iterations
+                acc["work_dissipated"] += step.work_dissipated
+                acc["work_muscle"] += step.work_muscle
+                taken += 1
                 line.update(stepper.t, f"adaptive dt {step.dt:.3g}, Newton {step.newton_iterations}, "
-                                       f"{rejected} rejected")
+                                       f"{acc['rejected']} rejected")
             if not completed:
                 break
-            record(step.newton_iterations, step.dt, rejected)
+            record(step.newton_iterations, step.dt, acc["rejected"])
+            if stop_now():
+                interrupted = True
+                break
+            if cfg.output.checkpoint_every:
+                checkpoint()
     else:
-        for n in range(1, steps + 1):
+        for n in range(stepper.step_index + 1, steps + 1):
             try:
                 report = stepper.step()
             except SolverError as err:
                 completed = False
-                message = (f"stopped at t = {stepper.t:.6g} (step {n}): {err}; "
-                           f"outputs up to t = {rows[-1]['t']:.6g} kept")
+                message = stopped_early(f"stopped at t = {stepper.t:.6g} (step {n}): {err}")
                 break
-            newton_total += report.iterations
+            taken += 1
+            acc["newton_total"] += report.iterations
             dissipation, power = stepper.midpoint_rates()
-            work_dissipated += cfg.time.dt * dissipation
-            work_muscle += cfg.time.dt * power
+            acc["work_dissipated"] += cfg.time.dt * dissipation
+            acc["work_muscle"] += cfg.time.dt * power
             if n % every == 0 or n == steps:
                 record(report.iterations, cfg.time.dt)
             line.update(stepper.t, f"step {n}/{steps}, dt {cfg.time.dt:.3g}, Newton {report.iterations} "
                                    f"(|F| {report.residual:.1e})")
-    line.update(stepper.t, f"{message}, {newton_total} Newton iterations", force=True)
+            if n < steps and stop_now():
+                interrupted = True
+                break
+            if cfg.output.checkpoint_every and n % cfg.output.checkpoint_every == 0:
+                checkpoint()
+    if interrupted:
+        completed = False
+        message = stopped_early(f"interrupted at t = {stepper.t:.6g} (step {stepper.step_index})")
+        if checkpoint_dir is not None:
+            message += f"; resume with: porodolfinx run CONFIG.toml --restart {checkpoint_dir}"
+    line.update(stepper.t, f"{message}, {acc['newton_total']} Newton iterations", force=True)
     series = {key: np.array([r[key] for r in rows]) for key in rows[0]}
     area = cfg.domain.width ** (cfg.domain.dim - 1)  # integrals per unit transverse area
     for key in series:
@@ -201,3 +260,21 @@ def solve_interval(cfg: Config, comm: MPI.Comm = MPI.COMM_WORLD, progress: bool 
     arrays = {name: np.array(values) if root else None for name, values in profiles.items()}
     return FemSolution1D(x=sampler.x if root else None, t=series["t"], timeseries=series, completed=completed,
                          message=message, steps=stepper.step_index, **arrays)
+
+
+def _check_same_config(saved_text: str, cfg: Config, restart) -> None:
+    """A restart continues the same run: only [time] t_end may differ."""
+    import tomllib
+
+    from .checkpoint import CheckpointError
+
+    saved = tomllib.loads(saved_text)
+    current = cfg.to_dict()
+    for section, values in saved.items():
+        for key, value in values.items():
+            if (section, key) == ("time", "t_end"):
+                continue
+            now = current.get(section, {}).get(key)
+            if now != value:
+                raise CheckpointError(f"--restart {restart}: [{section}] {key} = {now!r} differs from the "
+                                      f"checkpoint's {value!r}; only [time] t_end may change")

@@ -76,3 +76,12 @@ def stress_and_pressure(potential, b, g, g0=None, stiffness=1.0):
     identity = ufl.Identity(b.ufl_shape[0])
     sigma = 2 * ufl.diff(V, b_var) * b_var + (V - g_var * p) * identity
     return sigma, p
+
+
+POTENTIALS = {"paper": PaperPotential}  # [model] potential; a new potential is one dataclass and one entry
+
+
+def potential_from_config(model_cfg):
+    """The ``[model] potential`` with the model's parameters."""
+    return POTENTIALS[model_cfg.potential](alpha=model_cfg.alpha, beta=model_cfg.beta, shear=model_cfg.shear,
+                                           g0=model_cfg.g0)

@@ -146,11 +146,15 @@ def core_config(cfg: SneezeConfig, units: Units) -> Config:
     )
 
 
-def sneeze_boundary(sponge: SpongeMesh) -> BoundarySetup:
+def sneeze_boundary(sponge: SpongeMesh, section) -> BoundarySetup:
+    """The ``[boundary]`` choices: substrate and walls for both phases, the top for the water."""
     conditions = (
-        BoundaryCondition("substrate", "fluid", "no_slip"), BoundaryCondition("substrate", "solid", "no_slip"),
-        BoundaryCondition("bath_walls", "fluid", "free_slip"), BoundaryCondition("bath_walls", "solid", "free_slip"),
-        BoundaryCondition("bath_top", "fluid", "open"), BoundaryCondition("bath_top", "solid", "free_slip"),
+        BoundaryCondition("substrate", "fluid", section.substrate),
+        BoundaryCondition("substrate", "solid", section.substrate),
+        BoundaryCondition("bath_walls", "fluid", section.bath_walls),
+        BoundaryCondition("bath_walls", "solid", section.bath_walls),
+        BoundaryCondition("bath_top", "fluid", section.bath_top),
+        BoundaryCondition("bath_top", "solid", "free_slip"),
     )
     return BoundarySetup(sponge.facet_tags, sponge.markers.facet_names(), conditions)
 
@@ -163,7 +167,8 @@ class SneezeRun:
         self.comm = comm
         self.units = Units(MM, cfg.material.tissue_modulus, cfg.material.water_density)
         self.sponge = build_sponge_mesh(cfg.sponge, comm, markers, size_factor=cfg.mesh.size_factor,
-                                        msh_file=cfg.mesh.file or None)
+                                        msh_file=cfg.mesh.file or cfg.mesh.save or None,
+                                        reuse=bool(cfg.mesh.file))
         msh = self.msh = self.sponge.mesh
         geo, m = cfg.sponge, cfg.material
         self.core = core_config(cfg, self.units)
@@ -175,7 +180,10 @@ class SneezeRun:
         self.fibres = geo.fibres()
         self.muscle = TissueMuscle(msh, self.fibres, cfg.protocol.fibre_width,
                                    sneeze_time_courses(cfg.protocol, self.units.time), self.tissue)
-        self.stepper = TimeStepper(self.core, msh, boundary=sneeze_boundary(self.sponge), material=material,
+        closed = cfg.boundary.bath_top != "open"  # then mu is defined up to a constant: pin it
+        corner = [-0.5 * geo.bath_width] * (geo.dim - 1) + [0.0]
+        self.stepper = TimeStepper(self.core, msh, pin_point=corner if closed else None,
+                                   boundary=sneeze_boundary(self.sponge, cfg.boundary), material=material,
                                    muscle=self.muscle)
         self._compile_diagnostics()
 

@@ -10,10 +10,11 @@ docs/sneeze_parameters.md for the table and sources.
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 from geometry.sponge import SpongeGeometry
 
-from .config import FemConfig, SolverConfig, _require, _require_finite
+from .config import FemConfig, SolverConfig, _require, _require_choice, _require_finite
 
 
 @dataclasses.dataclass(frozen=True)
@@ -85,16 +86,39 @@ class ProtocolSection:
 
 @dataclasses.dataclass(frozen=True)
 class MeshSection:
-    """size_factor scales every mesh size (1: the default mesh); file: a .msh to read if it
-    exists, else to write after building ("" : none)."""
+    """size_factor scales every mesh size (1: the default mesh); file: a .msh written by an
+    earlier run (``save``) to read instead of building; it must exist and carry every marker
+    of geometry.sponge.Markers. save: where to write the built mesh ("": nowhere)."""
 
     size_factor: float = 1.0
     file: str = ""
+    save: str = ""
 
     def __post_init__(self):
         _require_finite("mesh", self)
         _require(0.2 <= self.size_factor <= 10, "mesh", "size_factor", self.size_factor,
                  "must satisfy 0.2 <= size_factor <= 10")
+        if self.file:
+            _require(Path(self.file).is_file(), "mesh", "file", self.file, "does not exist")
+            _require(not self.save, "mesh", "save", self.save, "must be empty when [mesh] file is read")
+
+
+BOUNDARY_CHOICES = {"substrate": ("no_slip", "free_slip"), "bath_walls": ("free_slip", "no_slip"),
+                    "bath_top": ("open", "free_slip", "no_slip")}
+
+
+@dataclasses.dataclass(frozen=True)
+class BoundarySection:
+    """Conditions on the bath's facets: substrate and bath_walls for both phases, bath_top for
+    the water (the solid slides along it); see porodolfinx.boundary."""
+
+    substrate: str = "no_slip"
+    bath_walls: str = "free_slip"
+    bath_top: str = "open"
+
+    def __post_init__(self):
+        for key, choices in BOUNDARY_CHOICES.items():
+            _require_choice("boundary", key, getattr(self, key), choices)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -144,6 +168,7 @@ SNEEZE_SECTIONS: dict[str, type] = {
     "material": MaterialSection,
     "protocol": ProtocolSection,
     "mesh": MeshSection,
+    "boundary": BoundarySection,
     "time": SneezeTimeSection,
     "output": SneezeOutputSection,
     "fem": SneezeFem,
@@ -157,6 +182,7 @@ class SneezeConfig:
     material: MaterialSection = MaterialSection()
     protocol: ProtocolSection = ProtocolSection()
     mesh: MeshSection = MeshSection()
+    boundary: BoundarySection = BoundarySection()
     time: SneezeTimeSection = SneezeTimeSection()
     output: SneezeOutputSection = SneezeOutputSection()
     fem: SneezeFem = SneezeFem()
@@ -187,4 +213,38 @@ def load_sneeze_config(path, overrides: dict | None = None) -> SneezeConfig:
     from .config import load_config
 
     cfg = load_config(path, SNEEZE_SECTIONS, SneezeConfig)
-    return cfg.replace(**overrides) if overrides else cfg
+    cfg = cfg.replace(**overrides) if overrides else cfg
+    check_mesh_file(cfg)
+    return cfg
+
+
+def check_mesh_file(cfg: SneezeConfig) -> None:
+    """A [mesh] file must carry every marker, and the fibres the protocol drives (rank 0 reads it)."""
+    from mpi4py import MPI
+
+    from geometry.sponge import Markers, physical_groups
+
+    if not cfg.mesh.file:
+        return
+    error = None
+    if MPI.COMM_WORLD.rank == 0:
+        groups = physical_groups(cfg.mesh.file)
+        markers = Markers()
+        dim = cfg.sponge.dim
+        required = {"body": (dim, markers.body), "bath": (dim, markers.bath)}
+        required.update({name: (dim - 1, getattr(markers, name)) for name in ("substrate", "bath_walls", "bath_top",
+                                                                           "osculum")})
+        if cfg.protocol.wall_amplitude > 0:
+            required["wall_fibres"] = (1, markers.wall_fibres)
+        if cfg.protocol.osculum_amplitude > 0:
+            required["osculum_fibres"] = (1, markers.osculum_fibres)
+        missing = [f"{name} (dim {d}, id {tag})" for name, (d, tag) in required.items() if (d, tag) not in groups]
+        if missing:
+            fibres = any("fibres" in m for m in missing)
+            what = "lacks the marker(s)" + (" (fibres the [protocol] drives)" if fibres else "")
+            error = f"[mesh] file = {cfg.mesh.file!r}: {what} {', '.join(missing)}"
+    error = MPI.COMM_WORLD.bcast(error, root=0)
+    if error:
+        from .config import ConfigError
+
+        raise ConfigError(error)

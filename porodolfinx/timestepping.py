@@ -20,7 +20,7 @@ from mpi4py import MPI
 from petsc4py import PETSc
 
 from .config import Config, ConfigError
-from .forms import PorousModel
+from .forms import Fields, PorousModel
 
 FIELD_NAMES = ("xi", "phi", "u_f", "u_s", "lam")
 ROUND_OFF_RESIDUAL = 1e-12
@@ -29,6 +29,10 @@ MUMPS_WORKSPACE_PERCENT = 200  # below this, a stalled Newton residual counts as
 
 class SolverError(RuntimeError):
     """A nonlinear or linear solve failed; the message gives the reason."""
+
+
+class StateError(SolverError):
+    """A step produced a state outside the model's range (J <= 0, g outside (0, 1), not finite)."""
 
 
 @dataclasses.dataclass
@@ -106,6 +110,7 @@ class TimeStepper:
         self.F = fem.form(residual)
         self.J = fem.form(ufl.derivative(residual, self.w, ufl.TrialFunction(V)))
         self._compile_diagnostics()
+        self._compile_guards()
 
         self.A = dolfinx_mpc.assemble_matrix(self.J, self.mpc, bcs=self.bcs)
         self.b = dolfinx_mpc.assemble_vector(self.F, self.mpc)
@@ -175,6 +180,38 @@ class TimeStepper:
         self._rates = [fem.form(a) for a in m.rate_forms(self.w)]
         self._rates_mid = [fem.form(a) for a in m.rate_forms(self.w, self.w_old)]
 
+    def _compile_guards(self):
+        """det grad X (= 1/J) and g at the DG_k nodes of every cell, for :meth:`check_state`."""
+        f = Fields.of(self.w)
+        space = fem.FunctionSpace(self.msh, ("DG", self.cfg.fem.degree))
+        points = space.element.interpolation_points()
+        self._guards = [("J > 0 (det grad X > 0)", fem.Expression(self.model.solid(f).det_H, points), 0.0, math.inf),
+                        ("0 < g < 1", fem.Expression(self.model.porosity(f), points), 0.0, 1.0)]
+        self._guard_function = fem.Function(space)
+        owned = space.dofmap.index_map.size_local
+        self._guard_points = space.tabulate_dof_coordinates()[:owned, :self.msh.geometry.dim]
+
+    def check_state(self) -> None:
+        """Raise :class:`StateError` naming the worst point if J <= 0, g is outside (0, 1) or a
+        field is not finite (collective)."""
+        finite = bool(np.isfinite(self.w.x.array).all())
+        if not self.comm.allreduce(finite, op=MPI.LAND):
+            raise StateError("the fields are not finite (NaN or inf)")
+        owned = len(self._guard_points)
+        for name, expression, lo, hi in self._guards:
+            self._guard_function.interpolate(expression)
+            values = self._guard_function.x.array[:owned]
+            worst = (np.inf, None)
+            if owned:
+                margin = np.minimum(values - lo, hi - values)
+                i = int(np.argmin(margin))
+                worst = (float(margin[i]), (float(values[i]), self._guard_points[i].tolist()))
+            margin, where = min(self.comm.allgather(worst), key=lambda item: item[0])
+            if margin <= 0.0:
+                value, point = where
+                at = ", ".join(f"{c:.4g}" for c in point)
+                raise StateError(f"{name} violated: value {value:.6g} at x = ({at})")
+
     def _integral(self, form) -> float:
         return self.comm.allreduce(fem.assemble_scalar(form), op=MPI.SUM)
 
@@ -239,12 +276,14 @@ class TimeStepper:
 
     # -- one step ------------------------------------------------------------------
     def step(self) -> NewtonReport:
-        """Advance by dt; raises :class:`SolverError` (state left at the last good step) on failure."""
+        """Advance by dt; raises :class:`SolverError` (state left at the last good step) when Newton
+        or a linear solve fails or the new state leaves the model's range (:meth:`check_state`)."""
         self.w_old.x.array[:] = self.w.x.array
         t_new = self.t + float(self.dt.value)
         self.model.muscle.update(0.5 * (self.t + t_new))
         try:
             report = self._newton()
+            self.check_state()
         except SolverError:
             self.w.x.array[:] = self.w_old.x.array
             raise

@@ -1,0 +1,257 @@
+"""Robustness: bad sneeze and FEniCSx configurations refused up front, guarded steps, checkpoints
+that reproduce the uninterrupted run, and SIGINT/SIGTERM handling."""
+
+import json
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from porodolfinx.checkpoint import CheckpointError
+from porodolfinx.cli import main
+from porodolfinx.config import Config, ConfigError
+from porodolfinx.interval import interval_stepper, solve_interval
+from porodolfinx.timestepping import StateError
+
+from helpers import clean_env, write_shared
+
+NO_MARKERS_MSH = """$MeshFormat
+4.1 0 8
+$EndMeshFormat
+$Nodes
+1 3 1 3
+2 1 0 3
+1
+2
+3
+0 0 0
+1 0 0
+0 1 0
+$EndNodes
+$Elements
+1 1 1 1
+2 1 2 1
+1 1 2 3
+$EndElements
+"""
+
+# (TOML text, words the one-line message must contain); "{msh}" is a .msh file without markers
+BAD_SNEEZE = {
+    "tissue porosity above 1": ("[material]\ng0_body = 1.2", ["[material] g0_body", "1.2", "0 < g0_body < 1"]),
+    "bath porosity below the body's": ("[material]\ng0_bath = 0.5", ["[material] g0_bath", "must exceed g0_body"]),
+    "zero modulus": ("[material]\ntissue_modulus = 0.0", ["[material] tissue_modulus", "> 0"]),
+    "negative permeability": ("[material]\npermeability = -1e-10", ["[material] permeability", "> 0"]),
+    "negative phase": ("[protocol]\nrecovery_s = -1.0", ["[protocol] recovery_s", "> 0"]),
+    "negative amplitude": ("[protocol]\nwall_amplitude = -0.1", ["[protocol] wall_amplitude", ">= 0"]),
+    "tiny mesh": ("[mesh]\nsize_factor = 0.01", ["[mesh] size_factor", "0.2 <= size_factor <= 10"]),
+    "missing mesh file": ('[mesh]\nfile = "no/such/sponge.msh"', ["[mesh] file", "does not exist"]),
+    "mesh file without markers": ('[mesh]\nfile = "{msh}"\n[protocol]\nwall_amplitude = 0.0\nosculum_amplitude = 0.0',
+                                  ["[mesh] file", "lacks the marker(s)", "body"]),
+    "fibres missing": ('[mesh]\nfile = "{msh}"', ["[mesh] file", "fibres the [protocol] drives", "wall_fibres"]),
+    "unknown boundary kind": ('[boundary]\nbath_top = "leaky"', ["[boundary] bath_top", "'leaky'", "'open'"]),
+    "open substrate": ('[boundary]\nsubstrate = "open"', ["[boundary] substrate", "no_slip"]),
+    "walls thicker than the body": ("[sponge]\nwall_thickness = 1.5", ["[geometry] wall_thickness",
+                                                                       "body_width/2"]),
+    "float canal count": ("[sponge]\nostia = 1.5", ["[sponge] ostia", "integer"]),
+    "3D only up to 3": ("[sponge]\ndim = 4", ["[geometry] dim", "2 or 3"]),
+    "zero dt": ("[time]\ndt = 0.0", ["[time] dt", "> 0"]),
+    "t_end below dt": ("[time]\nt_end = 5.0", ["[time] t_end", ">= dt"]),
+    "interval not a multiple of dt": ("[output]\ninterval = 15.0", ["[output] interval", "whole multiple"]),
+    "unknown section": ("[sponj]\ndim = 2", ["[sponj]", "unknown section", "did you mean 'sponge'"]),
+    "unknown key": ("[protocol]\namplitude = 0.3", ["[protocol] amplitude", "unknown key"]),
+    "bad solver prefix": ('[solver]\nprefix = "no-underscore"', ["[solver] prefix", "ending in '_'"]),
+}
+
+BAD_RUN = {
+    "unknown potential": ('[model]\npotential = "neo_hookean"', ["[model] potential", "'paper'"]),
+    "mesh too coarse for the element": ("[domain]\ncells = 6", ["[domain] cells", ">= 8"]),
+    "negative checkpoint interval": ("[output]\ncheckpoint_every = -1", ["[output] checkpoint_every", ">= 0"]),
+    "dt not dividing t_end": ("[time]\nt_end = 1.0\ndt = 0.3\n[output]\ninterval = 0.3",
+                              ["[time] t_end", "whole multiple of [time] dt"]),
+}
+
+
+def _check_refused(argv_for, text, words, shared_tmp_path, comm, capsys):
+    path = shared_tmp_path / "bad.toml"
+    msh = shared_tmp_path / "no_markers.msh"
+    write_shared(comm, msh, NO_MARKERS_MSH)
+    write_shared(comm, path, text.replace("{msh}", str(msh)))
+    outdir = shared_tmp_path / "out"
+    assert main(argv_for(path, outdir)) == 2
+    assert main(["validate", str(path)] + (["--sneeze"] if argv_for(path, outdir)[0] == "sneeze" else [])) == 2
+    captured = capsys.readouterr()
+    if comm.rank == 0:
+        lines = captured.err.strip().splitlines()
+        assert len(lines) == 2 and all(line.startswith("porodolfinx: error: ") for line in lines), lines
+        for word in words:
+            assert word in lines[0], (word, lines[0])
+    assert not outdir.exists()  # nothing written
+
+
+@pytest.mark.parametrize("name", BAD_SNEEZE)
+def test_bad_sneeze_config_is_refused(name, shared_tmp_path, comm, capsys):
+    text, words = BAD_SNEEZE[name]
+    _check_refused(lambda p, o: ["sneeze", str(p), "--output", str(o), "--quiet"], text, words,
+                   shared_tmp_path, comm, capsys)
+
+
+@pytest.mark.parametrize("name", BAD_RUN)
+def test_bad_run_config_is_refused(name, shared_tmp_path, comm, capsys):
+    text, words = BAD_RUN[name]
+    _check_refused(lambda p, o: ["run", str(p), "--output", str(o), "--quiet"], text, words,
+                   shared_tmp_path, comm, capsys)
+
+
+# -- guards -------------------------------------------------------------------------------
+def _location(message: str) -> float:
+    return float(message.split("at x = (")[1].split(")")[0].split(",")[0])
+
+
+def test_guard_names_the_violation_and_where(comm):
+    """A solid label with X_x < 0 around x = 2 (J < 0 there), then a fluid label with g > 1
+    around x = -3 (compressible matrix: g = g0 Y_x), then a NaN."""
+    cfg = Config().replace(model=dict(kind="compressible_matrix"), domain=dict(cells=64))
+    h = 2 * cfg.domain.L / cfg.domain.cells
+    stepper = interval_stepper(cfg, comm)
+    stepper.check_state()  # the rest state is fine
+    bump = lambda x, c: np.exp(-((x - c) / 1.0) ** 2)  # noqa: E731
+    stepper.set_initial(0, lambda x: np.vstack([-2.0 * (x[0] - 2.0) * bump(x[0], 2.0)]))  # X_x = -1 at x = 2
+    with pytest.raises(StateError, match=r"J > 0 \(det grad X > 0\) violated: value -") as err:
+        stepper.check_state()
+    assert abs(_location(str(err.value)) - 2.0) <= h
+    stepper.set_initial(0, lambda x: np.zeros((1, x.shape[1])))
+    stepper.set_initial(1, lambda x: np.vstack([1.5 * (x[0] + 3.0) * bump(x[0], -3.0)]))  # Y_x = 2.5: g = 1.25
+    with pytest.raises(StateError, match=r"0 < g < 1 violated: value 1.2") as err:
+        stepper.check_state()
+    assert abs(_location(str(err.value)) + 3.0) <= h
+    if comm.rank == 0:
+        stepper.w.x.array[0] = np.nan
+    with pytest.raises(StateError, match="not finite"):
+        stepper.check_state()
+
+
+def test_failed_run_keeps_outputs_and_a_checkpoint(shared_tmp_path, comm):
+    cfg = Config().replace(model=dict(kind="doubly_incompressible"), muscle=dict(kind="travelling", S0=0.1, U=1.0),
+                           domain=dict(cells=32), time=dict(t_end=1.0, dt=0.1), output=dict(interval=0.2),
+                           solver=dict(max_iterations=1, atol=1e-30, rtol=1e-30))
+    result = solve_interval(cfg, comm, progress=False, checkpoint_dir=shared_tmp_path)
+    assert not result.completed and "Newton did not converge" in result.message
+    assert "checkpoint of t = 0" in result.message
+    meta = json.loads((shared_tmp_path / "checkpoint" / "meta.json").read_text())
+    assert meta["step"] == 0 and meta["ranks"] == comm.size
+
+
+# -- checkpoint and restart ---------------------------------------------------------------------
+RESTART_CASES = {
+    "fixed": dict(time=dict(t_end=2.0, dt=0.1), output=dict(interval=0.5, checkpoint_every=5)),
+    "adaptive": dict(time=dict(t_end=2.0, dt=0.05, adaptive=True, tolerance=1e-6), output=dict(interval=0.5)),
+}
+
+
+@pytest.mark.parametrize("case", RESTART_CASES)
+def test_restart_reproduces_the_uninterrupted_run(case, shared_tmp_path, comm):
+    cfg = Config().replace(model=dict(kind="doubly_incompressible"), muscle=dict(kind="travelling", S0=0.1, U=1.0),
+                           domain=dict(cells=32), **RESTART_CASES[case])
+    full = solve_interval(cfg, comm, progress=False)
+    part = solve_interval(cfg, comm, progress=False, checkpoint_dir=shared_tmp_path, stop_after_steps=7)
+    assert not part.completed and "resume with: porodolfinx run CONFIG.toml --restart" in part.message
+    again = solve_interval(cfg, comm, progress=False, checkpoint_dir=shared_tmp_path, restart=shared_tmp_path)
+    assert again.completed
+    for key in ("E", "M_s", "work_muscle", "work_dissipated", "D_spread"):
+        scale = np.abs(full.timeseries[key]).max()
+        assert np.abs(again.timeseries[key] - full.timeseries[key]).max() <= 1e-12 * scale, key
+    if comm.rank == 0:
+        for field in ("xi", "phi", "u_s", "u_f"):
+            a, b = getattr(again, field), getattr(full, field)
+            assert a.shape == b.shape
+            assert np.abs(a - b).max() <= 1e-12 * np.abs(b).max(), field
+
+
+def test_restart_refuses_a_different_run(shared_tmp_path, comm):
+    cfg = Config().replace(model=dict(kind="doubly_incompressible"), domain=dict(cells=16),
+                           time=dict(t_end=0.4, dt=0.1), output=dict(interval=0.2, checkpoint_every=2))
+    solve_interval(cfg, comm, progress=False, checkpoint_dir=shared_tmp_path)
+    with pytest.raises(CheckpointError, match=r"\[model\] K = 2.0 differs from the checkpoint's 1.0"):
+        solve_interval(cfg.replace(model=dict(K=2.0)), comm, progress=False, restart=shared_tmp_path)
+    meta_path = shared_tmp_path / "checkpoint" / "meta.json"
+    if comm.rank == 0:
+        meta = json.loads(meta_path.read_text())
+        meta["ranks"] = comm.size + 1
+        meta_path.write_text(json.dumps(meta))
+    comm.Barrier()
+    with pytest.raises(CheckpointError, match=f"written on {comm.size + 1} rank"):
+        solve_interval(cfg, comm, progress=False, restart=shared_tmp_path)
+    with pytest.raises(CheckpointError, match="no checkpoint there"):
+        solve_interval(cfg, comm, progress=False, restart=shared_tmp_path / "elsewhere")
+
+
+def test_sigint_writes_a_checkpoint_and_the_run_resumes(tmp_path, comm):
+    """The console process: SIGINT finishes the step, writes a checkpoint, says how to resume and
+    exits 1 without a traceback; the resumed run ends where an uninterrupted one does."""
+    if comm.size > 1:  # under mpirun: a real SIGINT to rank 0 alone stops both ranks after one step
+        _signal_in_process(tmp_path, comm)
+        return
+    text = ('[model]\nkind = "doubly_incompressible"\n[muscle]\nkind = "travelling"\nS0 = 0.1\nU = 1.0\n'
+            "[domain]\ncells = 32\n[time]\nt_end = 3.0\ndt = 0.005\n[output]\ninterval = 0.5\ncheckpoint_every = 20\n")
+    path = tmp_path / "run.toml"
+    path.write_text(text)
+    out = tmp_path / "out"
+    command = [sys.executable, "-m", "porodolfinx", "run", str(path), "--output", str(out), "--quiet"]
+    proc = subprocess.Popen(command, env=clean_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    meta = out / "checkpoint" / "meta.json"
+    deadline = time.time() + 120
+    while not meta.exists() and proc.poll() is None and time.time() < deadline:
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 1, stderr
+    assert "Traceback" not in stderr
+    assert "interrupted at t = " in stdout and f"--restart {out}" in stdout
+    step = json.loads(meta.read_text())["step"]
+    assert 0 < step < 600
+    resumed = subprocess.run(command + ["--restart", str(out)], env=clean_env(), capture_output=True, text=True)
+    assert resumed.returncode == 0, resumed.stderr
+    from porodolfinx.config import load_config
+
+    full = solve_interval(load_config(path), comm, progress=False)
+    profiles = np.load(out / "profiles.npz")
+    assert np.abs(profiles["xi"] - full.xi).max() <= 1e-12 * np.abs(full.xi).max()
+    assert profiles["t"].shape == full.t.shape
+
+
+def _signal_in_process(tmp_path, comm):
+    import os
+
+    from porodolfinx.checkpoint import StopRequest
+
+    out = comm.bcast(str(tmp_path), root=0)
+    cfg = Config().replace(model=dict(kind="doubly_incompressible"), domain=dict(cells=16),
+                           time=dict(t_end=1.0, dt=0.1), output=dict(interval=0.5))
+    with StopRequest() as stop:
+        if comm.rank == 0:
+            os.kill(os.getpid(), signal.SIGINT)
+        result = solve_interval(cfg, comm, progress=False, checkpoint_dir=out, stop=stop)
+    assert not result.completed and "interrupted at t = 0.1 (step 1)" in result.message
+    comm.Barrier()
+    assert json.loads((tmp_path.__class__(out) / "checkpoint" / "meta.json").read_text())["step"] == 1
+
+
+def test_potential_registry_matches_the_config_choices():
+    from porodolfinx.config import POTENTIAL_KINDS
+    from porodolfinx.potentials import POTENTIALS
+
+    assert set(POTENTIAL_KINDS) == set(POTENTIALS)
+
+
+def test_checkpoint_files_are_complete(shared_tmp_path, comm):
+    """Only the latest step's files remain, and they are named by that step."""
+    cfg = Config().replace(model=dict(kind="doubly_incompressible"), domain=dict(cells=16),
+                           time=dict(t_end=0.6, dt=0.1), output=dict(interval=0.2, checkpoint_every=2))
+    solve_interval(cfg, comm, progress=False, checkpoint_dir=shared_tmp_path)
+    comm.Barrier()
+    names = sorted(p.name for p in (shared_tmp_path / "checkpoint").iterdir())
+    expected = sorted(["meta.json", "driver_6.npz"] + [f"state_6_rank{r}.npz" for r in range(comm.size)])
+    assert names == expected
