@@ -63,9 +63,10 @@ result = run_sneeze(cfg, args.output, MPI.COMM_WORLD)
 series = result.series
 
 # ## What must hold
-# The run completes; the solid volume is conserved to the quadrature accuracy of the
-# material fields; the body shrinks during the canal contraction and recovers; the water
-# that left the body follows the decrease of its volume.
+# The run completes; the solid volume is conserved (the label map is a bijection of the
+# box); the body shrinks during the canal contraction and recovers; the water that left
+# the body (the seepage flux through its surface) follows the decrease of its volume; no
+# net water leaves the bath (consistent flux through the open top).
 
 assert result.completed, result.message
 t = series["t"]
@@ -79,5 +80,6 @@ if MPI.COMM_WORLD.rank == 0:
           f"through the osculum: {series['expelled_volume'][at_canal_end]:.4f}")
     print(f"solid volume drift: {solid_drift:.2e} (relative)")
 assert shrink > 0.02 * series["sponge_volume"][0]
-assert series["water_left_sponge"][at_canal_end] > 0
-assert solid_drift < 5e-3
+assert abs(series["water_left_sponge"][at_canal_end] - shrink) < 0.05 * shrink
+assert solid_drift < 1e-8
+assert np.abs(series["outflow_volume"]).max() <= 1e-12 * shrink

@@ -88,7 +88,7 @@ def _cmd_run(args) -> int:
 
     comm = world()
     with StopRequest() as stop:  # SIGINT/SIGTERM: finish the step, write a checkpoint, exit
-        solution = solve_interval(cfg, comm, progress=not args.quiet, checkpoint_dir=args.output,
+        solution = solve_interval(cfg, comm, progress=not args.quiet, outdir=args.output,
                                   restart=args.restart, stop=stop)
     if comm.rank == 0:
         from .output1d import write_1d_results
@@ -120,10 +120,12 @@ def _cmd_sneeze(args) -> int:
         if args.dim == 3 and "size_factor" not in given.get("mesh", {}):
             overrides["mesh"] = {"size_factor": COARSE_3D_SIZE_FACTOR}
     cfg = load_sneeze_config(args.config, overrides)
+    from .checkpoint import StopRequest
     from .parallel import root_print, world
     from .sneeze import run_sneeze
 
-    result = run_sneeze(cfg, args.output, world(), progress=not args.quiet)
+    with StopRequest() as stop:  # SIGINT/SIGTERM: finish the step, write a checkpoint, exit
+        result = run_sneeze(cfg, args.output, world(), progress=not args.quiet, restart=args.restart, stop=stop)
     root_print(f"sneeze: {result.message} ({result.steps} steps, {result.wall_time:.1f} s); wrote "
                f"{', '.join(sorted({Path(f).name for f in result.files}))} to {args.output}")
     return EXIT_OK if result.completed else EXIT_SOLVER_STOPPED
@@ -154,6 +156,8 @@ def build_parser() -> argparse.ArgumentParser:
                           help="check as a sneeze configuration (automatic when it has a sneeze-only section)")
     sneeze = add("sneeze", _cmd_sneeze, "a sponge in its water bath contracts and expels water (2D or 3D, MPI-parallel)")
     sneeze.add_argument("--dim", type=int, choices=(2, 3), default=None, help="2D section (default) or coarse 3D")
+    sneeze.add_argument("--restart", type=Path, default=None, metavar="DIR",
+                        help="continue from the checkpoint in DIR/checkpoint (same number of MPI ranks)")
     return parser
 
 

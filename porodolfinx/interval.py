@@ -18,6 +18,7 @@ from mpi4py import MPI
 
 from .config import Config
 from .initial import initial_labels
+from .io import write_timeseries
 from .output1d import Solution1D
 from .progress import ProgressLine
 from .reduced1d import output_times
@@ -128,12 +129,13 @@ def interval_stepper(cfg: Config, comm: MPI.Comm = MPI.COMM_WORLD) -> TimeSteppe
 PROFILE_FIELDS = ((0, "xi"), (1, "phi"), (3, "u_s"), (2, "u_f"))
 
 
-def solve_interval(cfg: Config, comm: MPI.Comm = MPI.COMM_WORLD, progress: bool = True, checkpoint_dir=None,
+def solve_interval(cfg: Config, comm: MPI.Comm = MPI.COMM_WORLD, progress: bool = True, outdir=None,
                    restart=None, stop=None, stop_after_steps: int | None = None) -> FemSolution1D:
     """Run the FEniCSx interval mode for ``cfg``; on rank 0 the result holds every output.
 
-    ``checkpoint_dir``: where checkpoints go (every ``[output] checkpoint_every`` steps, and
-    with the last good state when the run stops early); ``restart``: a directory with a
+    ``outdir``: where checkpoints go (every ``[output] checkpoint_every`` steps, and with the
+    last good state when the run stops early) and where ``timeseries.csv`` is rewritten at
+    every output time, so that a killed run keeps its time series; ``restart``: a directory with a
     checkpoint to continue from; ``stop``: a :class:`porodolfinx.checkpoint.StopRequest`
     (SIGINT/SIGTERM); ``stop_after_steps``: stop as if signalled after that many steps.
     """
@@ -157,12 +159,14 @@ def solve_interval(cfg: Config, comm: MPI.Comm = MPI.COMM_WORLD, progress: bool 
             values = sampler(i)
             if root:
                 profiles[name].append(values)
+        if outdir is not None and root:
+            write_timeseries(outdir, _timeseries(rows, cfg))
 
     def checkpoint():
-        if checkpoint_dir is None:
+        if outdir is None:
             return None
         arrays = {name: np.array(values) for name, values in profiles.items()} if root else {}
-        return write_checkpoint(checkpoint_dir, stepper, config_text, arrays, dict(rows=rows, acc=acc))
+        return write_checkpoint(outdir, stepper, config_text, arrays, dict(rows=rows, acc=acc))
 
     if restart is not None:
         meta = read_meta(restart, comm)
@@ -246,20 +250,26 @@ def solve_interval(cfg: Config, comm: MPI.Comm = MPI.COMM_WORLD, progress: bool 
     if interrupted:
         completed = False
         message = stopped_early(f"interrupted at t = {stepper.t:.6g} (step {stepper.step_index})")
-        if checkpoint_dir is not None:
-            message += f"; resume with: porodolfinx run CONFIG.toml --restart {checkpoint_dir}"
+        if outdir is not None:
+            message += f"; resume with: porodolfinx run CONFIG.toml --restart {outdir}"
     line.update(stepper.t, f"{message}, {acc['newton_total']} Newton iterations", force=True)
+    series = _timeseries(rows, cfg)
+    arrays = {name: np.array(values) if root else None for name, values in profiles.items()}
+    return FemSolution1D(x=sampler.x if root else None, t=series["t"], timeseries=series, completed=completed,
+                         message=message, steps=stepper.step_index, **arrays)
+
+
+def _timeseries(rows: list[dict], cfg: Config) -> dict[str, np.ndarray]:
+    """The recorded rows as arrays; integrals per unit transverse area; derived columns."""
     series = {key: np.array([r[key] for r in rows]) for key in rows[0]}
-    area = cfg.domain.width ** (cfg.domain.dim - 1)  # integrals per unit transverse area
+    area = cfg.domain.width ** (cfg.domain.dim - 1)
     for key in series:
         if key.startswith(("M", "E", "dissipation", "muscle_power", "work_")):
             series[key] = series[key] / area
     series["energy_residual"] = series["E"] - series["E"][0] + series["work_dissipated"] - series["work_muscle"]
     if "D_min" in series:
         series["D_mean"] = 0.5 * (series["D_min"] + series["D_max"])
-    arrays = {name: np.array(values) if root else None for name, values in profiles.items()}
-    return FemSolution1D(x=sampler.x if root else None, t=series["t"], timeseries=series, completed=completed,
-                         message=message, steps=stepper.step_index, **arrays)
+    return series
 
 
 def _check_same_config(saved_text: str, cfg: Config, restart) -> None:

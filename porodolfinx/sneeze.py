@@ -42,6 +42,7 @@ from .sneeze_config import SneezeConfig
 from .timestepping import SolverError, TimeStepper
 
 MM = 1e-3  # the length unit, m
+VOLUME_QUADRATURE_DEGREE = 20
 
 
 STEP_CLAMP = 10.0  # tanh(20) = 1 - 8e-18; UFL differentiates tanh through cosh, which overflows far out
@@ -191,6 +192,9 @@ class SneezeRun:
     def _compile_diagnostics(self):
         st, model, msh = self.stepper, self.stepper.model, self.msh
         dx = model.dx
+        # volumes: the label map is a bijection of the box (walls to walls), so int f(X) det grad X
+        # is exactly int f; only the quadrature of the sharp material fields limits it
+        dx_volume = ufl.dx(domain=msh, metadata={"quadrature_degree": VOLUME_QUADRATURE_DEGREE})
         markers = self.sponge.markers
         dS = ufl.Measure("dS", domain=msh, subdomain_data=self.sponge.facet_tags)
         ds = ufl.Measure("ds", domain=msh, subdomain_data=self.sponge.facet_tags)
@@ -204,10 +208,9 @@ class SneezeRun:
             return {
                 "osculum_flux": ufl.avg(g * ufl.dot(f.u_f, up)) * dS(markers.osculum),
                 "outflow_flux": g * ufl.dot(f.u_f, n) * ds(markers.bath_top),
-                "sponge_volume": chi * dx,
-                "solid_volume": (1 - g) * dx,
-                "sponge_solid": chi * (1 - g) * dx,
-                "sponge_outflow": -g * ufl.dot(f.u_f - f.u_s, ufl.grad(chi)) * dx,
+                "sponge_volume": chi * dx_volume,
+                "solid_volume": (1 - g) * dx_volume,
+                "sponge_solid": chi * (1 - g) * dx_volume,
             }
 
         self._state_forms = {k: fem.form(v) for k, v in forms(st.w).items()}
@@ -217,8 +220,31 @@ class SneezeRun:
         self._mid_forms = {
             "osculum_flux": fem.form(ufl.avg(g * ufl.dot(mid.u_f, up)) * dS(markers.osculum)),
             "outflow_flux": fem.form(g * ufl.dot(mid.u_f, n) * ds(markers.bath_top)),
-            "sponge_outflow": fem.form(-g * ufl.dot(mid.u_f - mid.u_s, ufl.grad(chi)) * dx),
         }
+        # seepage out of the body, -int g (u_f - u_s) . grad chi_h with chi_h the body indicator
+        # interpolated into the multiplier's space: the discrete constraint then holds for it exactly
+        # (int flux . grad chi_h = 0), and its rate is the body's volume rate up to chi - chi_h
+        Q = fem.FunctionSpace(msh, ("Lagrange", self.cfg.fem.degree - 1))
+        self._body_h = fem.Function(Q)
+        state = Fields.of(st.w)
+        self._body_expression = fem.Expression(self.tissue(model.label(state)), Q.element.interpolation_points())
+        g = model.porosity(state)
+        self._seepage = fem.form(-g * ufl.dot(state.u_f - state.u_s, ufl.grad(self._body_h)) * dx)
+        # the consistent (variational) flux through the open top: int F . grad q_top, q_top = 1 on
+        # the top's nodes and 0 elsewhere, F = g u_f + (1-g) u_s (the surface integral converges at
+        # first order only, the constraint being imposed weakly)
+        top = fem.Function(Q)
+        fdim = msh.topology.dim - 1
+        top_dofs = fem.locate_dofs_topological(Q, fdim, self.sponge.facet_tags.find(markers.bath_top))
+        top.x.array[top_dofs] = 1.0
+        top.x.scatter_forward()
+        self._consistent_outflow = fem.form(ufl.dot(g * state.u_f + (1 - g) * state.u_s, ufl.grad(top)) * dx)
+
+    def end_state_rates(self) -> tuple[float, float]:
+        """(seepage out of the body, consistent outflow through the top) at the current state,
+        nondimensional volume per time."""
+        self._body_h.interpolate(self._body_expression)
+        return self._integral(self._seepage), self._integral(self._consistent_outflow)
 
     def _integral(self, form) -> float:
         return self.comm.allreduce(fem.assemble_scalar(form), op=MPI.SUM)
@@ -236,8 +262,8 @@ def _physical(row: dict, units: Units, dim: int) -> dict:
     momentum = units.density * MM ** 3 * MM / units.time  # kg m/s
     energy = units.stress * MM ** 3  # J
     out = {"t": row["t"] * units.time}
-    for key in ("expelled_volume", "outflow_volume", "sponge_volume", "solid_volume", "sponge_solid",
-                "water_left_sponge"):
+    for key in ("expelled_volume", "outflow_volume", "outflow_surface_volume", "sponge_volume", "solid_volume",
+                "sponge_solid", "water_left_sponge"):
         out[key] = row[key] * volume_mm3
     for key in ("M_s", "M_f", "M", "M_s_1", "M_f_1", "M_1", "M_s_2", "M_f_2", "M_2"):
         if key in row:
@@ -251,7 +277,8 @@ def _physical(row: dict, units: Units, dim: int) -> dict:
 
 
 UNITS_NOTE = {"t": "s", "expelled_volume": "mm^3 (2D: mm^2, i.e. mm^3 per mm of depth)",
-              "outflow_volume": "mm^3", "sponge_volume": "mm^3", "solid_volume": "mm^3", "sponge_solid": "mm^3",
+              "outflow_volume": "mm^3 (consistent flux)", "outflow_surface_volume": "mm^3 (surface integral)",
+              "sponge_volume": "mm^3", "solid_volume": "mm^3", "sponge_solid": "mm^3",
               "water_left_sponge": "mm^3", "M_s": "kg m/s", "M_f": "kg m/s", "E": "J", "dissipation": "W",
               "muscle_power": "W", "osculum_tension": "tissue modulus", "wall_tension": "tissue modulus"}
 
@@ -269,7 +296,7 @@ class SneezeResult:
 class _Writers:
     """XDMF time series (P1 at the vertices, readable by ParaView) of the fields."""
 
-    def __init__(self, run: SneezeRun, outdir: Path):
+    def __init__(self, run: SneezeRun, outdir: Path, suffix: str = ""):
         msh = run.msh
         st = run.stepper
         dim = msh.geometry.dim
@@ -289,7 +316,7 @@ class _Writers:
             "g": fem.Expression(model.porosity(f), points),
             "activation": fem.Expression(run.muscle.activation(model.label(f)), points),
         }
-        self.path = outdir / "sneeze.xdmf"
+        self.path = outdir / f"sneeze{suffix}.xdmf"
         self.file = io.XDMFFile(msh.comm, str(self.path), "w")
         self.file.write_mesh(msh)
         # the reference fibre field and its activation weight, once
@@ -317,26 +344,50 @@ class _Writers:
 
 
 def run_sneeze(cfg: SneezeConfig, outdir: str | Path, comm: MPI.Comm = MPI.COMM_WORLD, progress: bool = True,
-               plots: bool = True) -> SneezeResult:
-    """Run the sneeze, writing XDMF, timeseries.csv, plots and the resolved config to ``outdir``."""
+               plots: bool = True, restart=None, stop=None, stop_after_steps: int | None = None) -> SneezeResult:
+    """Run the sneeze, writing XDMF, timeseries.csv, plots and the resolved config to ``outdir``.
+
+    Checkpoints go to ``outdir`` every ``[output] checkpoint_every`` steps and when the run
+    stops early (failure, SIGINT/SIGTERM through ``stop``, or ``stop_after_steps``);
+    ``restart`` continues from the checkpoint in that directory (its XDMF frames then go to
+    ``sneeze_restart_<step>.xdmf``). A checkpoint also renews the kept Jacobian, so that a
+    restarted run repeats the uninterrupted one exactly.
+    """
+    from .checkpoint import read_meta, restore_checkpoint, write_checkpoint
     from .config import dumps_toml
     from .progress import ProgressLine
 
     start = time.perf_counter()
     outdir = Path(outdir)
     root = comm.rank == 0
+    config_text = dumps_toml(cfg)
+    meta = read_meta(restart, comm) if restart is not None else None
+    if meta is not None and meta["config"] != config_text:
+        from .checkpoint import CheckpointError
+
+        raise CheckpointError(f"--restart {restart}: the configuration differs from the checkpoint's "
+                              f"(see {Path(restart) / 'checkpoint' / 'meta.json'})")
     if root:
         outdir.mkdir(parents=True, exist_ok=True)
-        write_text(outdir / "config.toml", dumps_toml(cfg))
+        write_text(outdir / "config.toml", config_text)
     run = SneezeRun(cfg, comm)
     st, units = run.stepper, run.units
     dt = st.cfg.time.dt
     steps = int(round(cfg.end_time / cfg.time.dt))
     every = int(round(cfg.output.interval / cfg.time.dt))
-    writers = _Writers(run, outdir)
-    totals = dict(expelled_volume=0.0, outflow_volume=0.0, water_left_sponge=0.0)
+    totals = dict(expelled_volume=0.0, outflow_volume=0.0, outflow_surface_volume=0.0, water_left_sponge=0.0)
     rows = []
     krylov = newton = 0
+    if meta is not None:
+        restore_checkpoint(restart, st, meta)
+        rows[:] = meta["driver"]["rows"]
+        totals.update(meta["driver"]["totals"])
+    writers = _Writers(run, outdir, suffix=f"_restart_{st.step_index}" if meta is not None else "")
+
+    def checkpoint():
+        where = write_checkpoint(outdir, st, config_text, {}, dict(rows=rows, totals=totals))
+        st.renew_jacobian()
+        return where
 
     def record():
         row = dict(st.diagnostics())
@@ -353,22 +404,33 @@ def run_sneeze(cfg: SneezeConfig, outdir: str | Path, comm: MPI.Comm = MPI.COMM_
     if root and progress:
         print(f"sneeze: {cfg.sponge.dim}D, {cells} cells, {dofs} unknowns, {steps} steps of {cfg.time.dt:g} s "
               f"on {comm.size} rank(s); time unit {units.time:.3g} s", flush=True)
-    record()
+    if meta is None:
+        record()
+    else:
+        writers.write(st.t * units.time)
     snapshot_steps = _snapshot_steps(cfg) if plots and cfg.sponge.dim == 2 else set()
     snapshots = []
+    rates = run.end_state_rates()
     line = ProgressLine("sneeze", cfg.end_time, every=5.0, enabled=progress and root)
     completed, message = True, "completed"
-    for n in range(1, steps + 1):
+    taken = 0
+    for n in range(st.step_index + 1, steps + 1):
         try:
             report = st.step()
         except SolverError as err:
+            where = checkpoint()
             completed, message = False, (f"stopped at t = {st.t * units.time:.4g} s (step {n}): {err}; "
-                                         f"outputs up to t = {rows[-1]['t']:.4g} s kept")
+                                         f"outputs up to t = {rows[-1]['t']:.4g} s kept; checkpoint of the last "
+                                         f"good state in {where}")
             break
+        taken += 1
+        rates, rates_old = run.end_state_rates(), rates
+        # trapezoid rule: the constraint holds at the step ends
+        totals["water_left_sponge"] += 0.5 * dt * (rates[0] + rates_old[0])
+        totals["outflow_volume"] += 0.5 * dt * (rates[1] + rates_old[1])
         flux = run.midpoint_fluxes()
         totals["expelled_volume"] += dt * flux["osculum_flux"]
-        totals["outflow_volume"] += dt * flux["outflow_flux"]
-        totals["water_left_sponge"] += dt * flux["sponge_outflow"]
+        totals["outflow_surface_volume"] += dt * flux["outflow_flux"]
         newton, krylov = report.iterations, report.linear_iterations
         if n % every == 0 or n == steps:
             record()
@@ -378,6 +440,14 @@ def run_sneeze(cfg: SneezeConfig, outdir: str | Path, comm: MPI.Comm = MPI.COMM_
         line.update(t_s, f"step {n}/{steps}, dt {cfg.time.dt:g} s, {sneeze_phase(cfg.protocol, t_s)}, "
                          f"Newton {report.iterations}, Krylov {report.linear_iterations}, "
                          f"Jacobians {st.jacobian_updates}")
+        signalled = stop is not None and stop.requested(comm)
+        if n < steps and (signalled or (stop_after_steps is not None and taken >= stop_after_steps)):
+            where = checkpoint()
+            completed, message = False, (f"interrupted at t = {t_s:.4g} s (step {n}); checkpoint in {where}; "
+                                         f"resume with: porodolfinx sneeze CONFIG.toml --restart {outdir}")
+            break
+        if cfg.output.checkpoint_every and n % cfg.output.checkpoint_every == 0:
+            checkpoint()
     writers.close()
     series = {k: np.array([r[k] for r in rows]) for k in rows[0]}
     files = [outdir / "timeseries.csv", writers.path, writers.fibre_path, outdir / "config.toml"]

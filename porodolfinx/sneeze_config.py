@@ -136,15 +136,20 @@ class SneezeTimeSection:
 
 @dataclasses.dataclass(frozen=True)
 class SneezeOutputSection:
-    """interval: s between XDMF frames and time-series rows; snapshots: flow pictures."""
+    """interval: s between XDMF frames and time-series rows; snapshots: flow pictures (one in
+    the middle of each of the first ``snapshots`` phases); checkpoint_every: steps between
+    checkpoints (0: only when the run stops early)."""
 
     interval: float = 30.0
     snapshots: int = 4
+    checkpoint_every: int = 0
 
     def __post_init__(self):
         _require_finite("output", self)
         _require(self.interval > 0, "output", "interval", self.interval, "must be > 0")
         _require(self.snapshots >= 0, "output", "snapshots", self.snapshots, "must be an integer >= 0")
+        _require(self.checkpoint_every >= 0, "output", "checkpoint_every", self.checkpoint_every,
+                 "must be an integer >= 0 (0: only when the run stops early)")
 
 
 @dataclasses.dataclass(frozen=True)

@@ -258,6 +258,10 @@ class TimeStepper:
         array, self.t, self.step_index = snap
         self.w.x.array[:] = array
 
+    def renew_jacobian(self) -> None:
+        """Assemble and factorise the Jacobian afresh at the next Newton iteration."""
+        self._factorised = False
+
     def set_dt(self, dt: float) -> None:
         if dt != float(self.dt.value):
             self._factorised = False  # the Jacobian depends on dt

@@ -137,7 +137,7 @@ def test_failed_run_keeps_outputs_and_a_checkpoint(shared_tmp_path, comm):
     cfg = Config().replace(model=dict(kind="doubly_incompressible"), muscle=dict(kind="travelling", S0=0.1, U=1.0),
                            domain=dict(cells=32), time=dict(t_end=1.0, dt=0.1), output=dict(interval=0.2),
                            solver=dict(max_iterations=1, atol=1e-30, rtol=1e-30))
-    result = solve_interval(cfg, comm, progress=False, checkpoint_dir=shared_tmp_path)
+    result = solve_interval(cfg, comm, progress=False, outdir=shared_tmp_path)
     assert not result.completed and "Newton did not converge" in result.message
     assert "checkpoint of t = 0" in result.message
     meta = json.loads((shared_tmp_path / "checkpoint" / "meta.json").read_text())
@@ -156,9 +156,9 @@ def test_restart_reproduces_the_uninterrupted_run(case, shared_tmp_path, comm):
     cfg = Config().replace(model=dict(kind="doubly_incompressible"), muscle=dict(kind="travelling", S0=0.1, U=1.0),
                            domain=dict(cells=32), **RESTART_CASES[case])
     full = solve_interval(cfg, comm, progress=False)
-    part = solve_interval(cfg, comm, progress=False, checkpoint_dir=shared_tmp_path, stop_after_steps=7)
+    part = solve_interval(cfg, comm, progress=False, outdir=shared_tmp_path, stop_after_steps=7)
     assert not part.completed and "resume with: porodolfinx run CONFIG.toml --restart" in part.message
-    again = solve_interval(cfg, comm, progress=False, checkpoint_dir=shared_tmp_path, restart=shared_tmp_path)
+    again = solve_interval(cfg, comm, progress=False, outdir=shared_tmp_path, restart=shared_tmp_path)
     assert again.completed
     for key in ("E", "M_s", "work_muscle", "work_dissipated", "D_spread"):
         scale = np.abs(full.timeseries[key]).max()
@@ -173,7 +173,7 @@ def test_restart_reproduces_the_uninterrupted_run(case, shared_tmp_path, comm):
 def test_restart_refuses_a_different_run(shared_tmp_path, comm):
     cfg = Config().replace(model=dict(kind="doubly_incompressible"), domain=dict(cells=16),
                            time=dict(t_end=0.4, dt=0.1), output=dict(interval=0.2, checkpoint_every=2))
-    solve_interval(cfg, comm, progress=False, checkpoint_dir=shared_tmp_path)
+    solve_interval(cfg, comm, progress=False, outdir=shared_tmp_path)
     with pytest.raises(CheckpointError, match=r"\[model\] K = 2.0 differs from the checkpoint's 1.0"):
         solve_interval(cfg.replace(model=dict(K=2.0)), comm, progress=False, restart=shared_tmp_path)
     meta_path = shared_tmp_path / "checkpoint" / "meta.json"
@@ -233,7 +233,7 @@ def _signal_in_process(tmp_path, comm):
     with StopRequest() as stop:
         if comm.rank == 0:
             os.kill(os.getpid(), signal.SIGINT)
-        result = solve_interval(cfg, comm, progress=False, checkpoint_dir=out, stop=stop)
+        result = solve_interval(cfg, comm, progress=False, outdir=out, stop=stop)
     assert not result.completed and "interrupted at t = 0.1 (step 1)" in result.message
     comm.Barrier()
     assert json.loads((tmp_path.__class__(out) / "checkpoint" / "meta.json").read_text())["step"] == 1
@@ -250,7 +250,7 @@ def test_checkpoint_files_are_complete(shared_tmp_path, comm):
     """Only the latest step's files remain, and they are named by that step."""
     cfg = Config().replace(model=dict(kind="doubly_incompressible"), domain=dict(cells=16),
                            time=dict(t_end=0.6, dt=0.1), output=dict(interval=0.2, checkpoint_every=2))
-    solve_interval(cfg, comm, progress=False, checkpoint_dir=shared_tmp_path)
+    solve_interval(cfg, comm, progress=False, outdir=shared_tmp_path)
     comm.Barrier()
     names = sorted(p.name for p in (shared_tmp_path / "checkpoint").iterdir())
     expected = sorted(["meta.json", "driver_6.npz"] + [f"state_6_rank{r}.npz" for r in range(comm.size)])

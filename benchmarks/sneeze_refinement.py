@@ -1,0 +1,72 @@
+"""The sneeze's volume bookkeeping under mesh refinement (2D, dt = 20 s, the whole protocol).
+
+For each mesh size factor: the relative drift of the solid volume int (1-g) (exact for the
+label map up to quadrature), the mismatch between the water that left the body (time
+integral of the seepage flux -int g (u_f - u_s) . grad chi(X)) and the decrease of the
+sponge volume at the end of the canal contraction, the net outflow through the open top
+(zero for an incompressible mixture in a fixed box: exactly for the consistent flux, at first
+order in h for the surface integral), and run times.
+
+    mpirun -n 2 /usr/bin/python3 benchmarks/sneeze_refinement.py [--factors 3 2 1.4 1] [--output FILE.json]
+"""
+
+import argparse
+import json
+import platform
+import tempfile
+from pathlib import Path
+
+import numpy as np
+from mpi4py import MPI
+
+from porodolfinx.io import write_text
+from porodolfinx.sneeze import run_sneeze
+from porodolfinx.sneeze_config import SneezeConfig
+
+
+def level(factor: float, comm) -> dict:
+    cfg = SneezeConfig().replace(mesh=dict(size_factor=factor), time=dict(dt=20.0), output=dict(interval=20.0))
+    with tempfile.TemporaryDirectory() as tmp:
+        path = comm.bcast(tmp if comm.rank == 0 else None)
+        result = run_sneeze(cfg, path, comm, progress=False, plots=False)
+    s = result.series
+    p = cfg.protocol
+    k = int(np.argmin(np.abs(s["t"] - (p.osculum_contraction_s + p.inflation_s + p.canal_contraction_s))))
+    shrink = s["sponge_volume"][0] - s["sponge_volume"][k]
+    return dict(size_factor=factor, completed=result.completed, steps=result.steps, ranks=comm.size,
+                wall_s=round(result.wall_time, 1),
+                solid_volume_drift=float(np.abs(s["solid_volume"] - s["solid_volume"][0]).max() / s["solid_volume"][0]),
+                sponge_solid_drift=float(np.abs(s["sponge_solid"] - s["sponge_solid"][0]).max() / s["sponge_solid"][0]),
+                shrink_at_canal_end=float(shrink), water_left_at_canal_end=float(s["water_left_sponge"][k]),
+                mismatch=float(abs(shrink - s["water_left_sponge"][k]) / shrink),
+                max_abs_outflow_over_shrink=float(np.abs(s["outflow_volume"]).max() / shrink),
+                max_abs_surface_outflow_over_shrink=float(np.abs(s["outflow_surface_volume"]).max() / shrink),
+                max_abs_osculum_over_shrink=float(np.abs(s["expelled_volume"]).max() / shrink))
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--factors", type=float, nargs="+", default=[3.0, 2.0, 1.4, 1.0])
+    parser.add_argument("--output", type=Path, default=Path(__file__).parent / "results" / "sneeze_refinement.json")
+    args = parser.parse_args()
+    comm = MPI.COMM_WORLD
+    records = []
+    for factor in args.factors:
+        records.append(level(factor, comm))
+        if comm.rank == 0:
+            print(json.dumps(records[-1]), flush=True)
+    if comm.rank == 0:
+        meta = dict(machine=platform.node(), processor=platform.processor(), ranks=comm.size,
+                    command="mpirun -n 2 /usr/bin/python3 benchmarks/sneeze_refinement.py")
+        write_text(args.output, json.dumps(dict(meta=meta, records=records), indent=1) + "\n")
+        keys = ["size_factor", "wall_s", "solid_volume_drift", "sponge_solid_drift", "shrink_at_canal_end",
+                "water_left_at_canal_end", "mismatch", "max_abs_outflow_over_shrink", "max_abs_surface_outflow_over_shrink",
+                "max_abs_osculum_over_shrink"]
+        lines = ["| " + " | ".join(keys) + " |", "|" + "---|" * len(keys)]
+        lines += ["| " + " | ".join(f"{r[k]:.3g}" if isinstance(r[k], float) else str(r[k]) for k in keys) + " |"
+                  for r in records]
+        write_text(args.output.with_suffix(".md"), "\n".join(lines) + "\n")
+
+
+if __name__ == "__main__":
+    main()
