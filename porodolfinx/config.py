@@ -112,6 +112,8 @@ class MuscleConfig:
     S0 amplitude (units of the elastic modulus), W width, T decay time, U speed.
     In 2D/3D the stress acts along the fibre a0 = (cos fibre_angle, sin fibre_angle, 0)
     (degrees) pushed forward by the deformation; in 1D the fibre is the axis.
+    fibre: instead of fibre_angle, a direction [a_x, a_y(, a_z)] of the domain's dimension
+    (normalised; it must not have zero length).
     """
 
     kind: str = "pulse"
@@ -120,9 +122,15 @@ class MuscleConfig:
     T: float = 1.0
     U: float = 0.5
     fibre_angle: float = 0.0
+    fibre: tuple = ()
 
     def __post_init__(self):
         _require_finite("muscle", self)
+        if self.fibre:
+            _require(all(math.isfinite(c) for c in self.fibre), "muscle", "fibre", list(self.fibre),
+                     "must be finite numbers")
+            _require(math.hypot(*self.fibre) > 0, "muscle", "fibre", list(self.fibre),
+                     "must have nonzero length")
         _require_choice("muscle", "kind", self.kind, MUSCLE_KINDS)
         _require(self.W > 0.0, "muscle", "W", self.W, "must be > 0")
         _require(self.T > 0.0, "muscle", "T", self.T, "must be > 0")
@@ -340,6 +348,9 @@ class Config:
         if self.muscle.kind == "patch":
             _require(self.domain.dim >= 2, "muscle", "kind", self.muscle.kind,
                      "'patch' needs a 2D or 3D domain ([domain] dim = 2 or 3)")
+        if self.muscle.fibre:
+            _require(len(self.muscle.fibre) == self.domain.dim, "muscle", "fibre", list(self.muscle.fibre),
+                     f"must have {self.domain.dim} component(s), the [domain] dim")
         if self.initial.kind == "mode":
             _require(2 * self.initial.mode < self.domain.cells, "initial", "mode", self.initial.mode,
                      f"must be < cells/2 = {self.domain.cells // 2} to be resolved")
@@ -374,6 +385,10 @@ def _coerce(section: str, key: str, value, annotation: str):
     if annotation == "str":
         _require(isinstance(value, str), section, key, value, "must be a string")
         return value
+    if annotation == "tuple":
+        ok = isinstance(value, list) and all(isinstance(c, (int, float)) and not isinstance(c, bool) for c in value)
+        _require(ok, section, key, value, "must be an array of numbers, e.g. [1.0, 1.0]")
+        return tuple(float(c) for c in value)
     raise TypeError(f"unsupported config field type {annotation!r}")
 
 
@@ -423,6 +438,8 @@ def _toml_value(value) -> str:
         return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
     if isinstance(value, float):
         return repr(value) if math.isfinite(value) else str(value)
+    if isinstance(value, (tuple, list)):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
     return str(value)
 
 

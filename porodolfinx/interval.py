@@ -278,8 +278,10 @@ def _check_same_config(saved_text: str, cfg: Config, restart) -> None:
 
     from .checkpoint import CheckpointError
 
+    from .config import dumps_toml
+
     saved = tomllib.loads(saved_text)
-    current = cfg.to_dict()
+    current = tomllib.loads(dumps_toml(cfg))  # compared as TOML values (tuples are arrays there)
     for section, values in saved.items():
         for key, value in values.items():
             if (section, key) == ("time", "t_end"):

@@ -136,11 +136,15 @@ class LabelTension:
 
 
 def fibre_direction(cfg: MuscleConfig, dim: int):
-    """The reference fibre a0 (a unit UFL vector): the axis in 1D, fibre_angle in the x-y plane otherwise."""
+    """The reference fibre a0 (a unit UFL vector): the axis in 1D; else ``fibre`` normalised, or
+    ``fibre_angle`` in the x-y plane."""
     import ufl
 
     if dim == 1:
         return ufl.unit_vector(0, 1)
+    if cfg.fibre:
+        a = np.asarray(cfg.fibre, dtype=float)
+        return ufl.as_vector((a / np.linalg.norm(a)).tolist())
     angle = np.deg2rad(cfg.fibre_angle)
     return ufl.as_vector([np.cos(angle), np.sin(angle)] + [0.0] * (dim - 2))
 

@@ -68,6 +68,11 @@ BAD_SNEEZE = {
 BAD_RUN = {
     "unknown potential": ('[model]\npotential = "neo_hookean"', ["[model] potential", "'paper'"]),
     "mesh too coarse for the element": ("[domain]\ncells = 6", ["[domain] cells", ">= 8"]),
+    "fibre of zero length": ("[domain]\ndim = 2\n[muscle]\nkind = \"patch\"\nfibre = [0.0, 0.0]",
+                             ["[muscle] fibre", "[0.0, 0.0]", "nonzero length"]),
+    "fibre of the wrong dimension": ("[domain]\ndim = 2\n[muscle]\nfibre = [1.0, 0.0, 0.0]",
+                                     ["[muscle] fibre", "2 component(s)"]),
+    "fibre not numbers": ('[muscle]\nfibre = "x"', ["[muscle] fibre", "array of numbers"]),
     "negative checkpoint interval": ("[output]\ncheckpoint_every = -1", ["[output] checkpoint_every", ">= 0"]),
     "dt not dividing t_end": ("[time]\nt_end = 1.0\ndt = 0.3\n[output]\ninterval = 0.3",
                               ["[time] t_end", "whole multiple of [time] dt"]),
