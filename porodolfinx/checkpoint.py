@@ -1,16 +1,17 @@
 """Checkpoints: everything needed to continue a run exactly, written so that none is ever
 half-written.
 
-Layout of ``DIR/checkpoint/``: ``state_<step>_rank<r>.npz`` (each rank's local dof values
-of the state, ghosts included), ``driver_<step>.npz`` (rank 0: the outputs so far) and
-``meta.json`` (rank 0, written last): the step it belongs to, t, dt, the number of ranks,
-the global size and the resolved configuration. Every file is written under a temporary
-name and renamed; meta.json is renamed only after every rank has written its state, and
-older steps' files are removed after that, so a checkpoint is always complete. The
-implicit midpoint rule is a one-step scheme: the state at t_n is all it needs.
+Layout of ``DIR/checkpoint/``: ``state_<step>.npz`` (rank 0: every dof of the state with
+its field, component and coordinates), ``driver_<step>.npz`` (rank 0: the outputs so far)
+and ``meta.json`` (rank 0, written last): the step it belongs to, t, dt, the number of
+ranks, the global size and the resolved configuration. Every file is written under a
+temporary name and renamed; meta.json is renamed only after the state, and older steps'
+files are removed after that, so a checkpoint is always complete. The implicit midpoint
+rule is a one-step scheme: the state at t_n is all it needs.
 
-Reading requires the same number of ranks (the partition, and with it the local dof
-order, is a function of the mesh and the number of ranks).
+Dofs are matched by (field, component, coordinates), not by their local numbers: the mesh
+partition of a gmsh mesh is not reproducible from run to run. The restart must use the
+same number of ranks (as documented for users; the matching itself would not need it).
 """
 
 from __future__ import annotations
@@ -37,25 +38,48 @@ def _write_npz(path: Path, **arrays) -> None:
             np.savez(f, **arrays)
 
 
+def _dof_keys(stepper) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(local indices, integer keys (field * 4 + component), coordinates) of the owned dofs."""
+    W = stepper.W
+    owned = W.dofmap.index_map.size_local * W.dofmap.index_map_bs
+    dim = stepper.msh.geometry.dim
+    indices, keys, coords = [], [], []
+    for field in range(len(stepper.collapsed)):
+        sub = W.sub(field)
+        components = [sub.sub(c) for c in range(sub.num_sub_spaces)] if sub.num_sub_spaces else [sub]
+        for c, component in enumerate(components):  # scalar pieces: a blocked sub-space cannot tabulate
+            space, dofs = component.collapse()
+            dofs = np.asarray(dofs)
+            keep = dofs < owned
+            indices.append(dofs[keep])
+            keys.append(np.full(int(keep.sum()), 4 * field + c, dtype=np.int64))
+            coords.append(space.tabulate_dof_coordinates()[keep, :dim])
+    return np.concatenate(indices), np.concatenate(keys), np.concatenate(coords)
+
+
+def _rounded(keys: np.ndarray, coords: np.ndarray, scale: float) -> list[tuple]:
+    grid = np.round(coords / scale * 1e9).astype(np.int64)
+    return [tuple(row) for row in np.column_stack([keys, grid])]
+
+
 def write_checkpoint(outdir, stepper, config_text: str, driver_arrays: dict, driver_scalars: dict) -> Path:
     """Collective. ``driver_arrays`` (rank 0's numpy outputs) and ``driver_scalars`` (JSON-able)."""
     comm = stepper.comm
     directory = Path(outdir) / SUBDIR
     step = stepper.step_index
+    indices, keys, coords = _dof_keys(stepper)
+    gathered = comm.gather((keys, coords, stepper.w.x.array[indices].copy()), root=0)
     if comm.rank == 0:
         directory.mkdir(parents=True, exist_ok=True)
-    comm.Barrier()
-    _write_npz(directory / f"state_{step}_rank{comm.rank}.npz", w=stepper.w.x.array, t=stepper.t, step=step)
-    if comm.rank == 0:
+        keys, coords, values = (np.concatenate(part) for part in zip(*gathered))
+        _write_npz(directory / f"state_{step}.npz", keys=keys, coords=coords, values=values, t=stepper.t, step=step)
         _write_npz(directory / f"driver_{step}.npz", **driver_arrays)
-    comm.Barrier()
-    if comm.rank == 0:
         meta = dict(step=step, t=stepper.t, dt=float(stepper.dt.value), ranks=comm.size,
                     global_size=stepper.w.vector.getSize(), config=config_text, driver=driver_scalars)
         with atomic_path(directory / META) as tmp:
             tmp.write_text(json.dumps(meta, indent=1))
         for old in directory.glob("*.npz"):
-            if not old.name.startswith((f"state_{step}_", f"driver_{step}.")):
+            if old.name not in (f"state_{step}.npz", f"driver_{step}.npz"):
                 old.unlink()
     comm.Barrier()
     return directory
@@ -88,11 +112,23 @@ def restore_checkpoint(outdir, stepper, meta: dict) -> dict:
     if stepper.w.vector.getSize() != meta["global_size"]:
         raise CheckpointError(f"--restart {outdir}: the checkpoint has {meta['global_size']} unknowns, this "
                               f"configuration {stepper.w.vector.getSize()}")
-    path = directory / f"state_{meta['step']}_rank{comm.rank}.npz"
-    with np.load(path) as data:
-        if data["w"].shape != stepper.w.x.array.shape or int(data["step"]) != meta["step"]:
-            raise CheckpointError(f"--restart {outdir}: {path.name} does not match meta.json")
-        stepper.w.x.array[:] = data["w"]
+    saved = None
+    if comm.rank == 0:
+        with np.load(directory / f"state_{meta['step']}.npz") as data:
+            saved = (data["keys"], data["coords"], data["values"])
+    saved_keys, saved_coords, saved_values = comm.bcast(saved, root=0)
+    scale = max(1.0, float(np.abs(saved_coords).max()))
+    lookup = dict(zip(_rounded(saved_keys, saved_coords, scale), saved_values))
+    indices, keys, coords = _dof_keys(stepper)
+    try:
+        values = np.array([lookup[key] for key in _rounded(keys, coords, scale)])
+        missing = 0
+    except KeyError:
+        missing = 1
+    if comm.allreduce(missing):
+        raise CheckpointError(f"--restart {outdir}: the checkpoint's dofs do not match this mesh")
+    stepper.w.x.array[indices] = values
+    stepper.impose_constraints()
     stepper.t, stepper.step_index = float(meta["t"]), int(meta["step"])
     stepper.set_dt(float(meta["dt"]))
     arrays = {}

@@ -42,7 +42,7 @@ from .sneeze_config import SneezeConfig
 from .timestepping import SolverError, TimeStepper
 
 MM = 1e-3  # the length unit, m
-VOLUME_QUADRATURE_DEGREE = 20
+VOLUME_QUADRATURE_DEGREE = {2: 20, 3: 10}  # 3D: 20 would mean 1771 points per cell and a long JIT
 
 
 STEP_CLAMP = 10.0  # tanh(20) = 1 - 8e-18; UFL differentiates tanh through cosh, which overflows far out
@@ -194,7 +194,7 @@ class SneezeRun:
         dx = model.dx
         # volumes: the label map is a bijection of the box (walls to walls), so int f(X) det grad X
         # is exactly int f; only the quadrature of the sharp material fields limits it
-        dx_volume = ufl.dx(domain=msh, metadata={"quadrature_degree": VOLUME_QUADRATURE_DEGREE})
+        dx_volume = ufl.dx(domain=msh, metadata={"quadrature_degree": VOLUME_QUADRATURE_DEGREE[msh.geometry.dim]})
         markers = self.sponge.markers
         dS = ufl.Measure("dS", domain=msh, subdomain_data=self.sponge.facet_tags)
         ds = ufl.Measure("ds", domain=msh, subdomain_data=self.sponge.facet_tags)

@@ -247,7 +247,13 @@ class TimeStepper:
     # -- state ---------------------------------------------------------------------
     def set_initial(self, field: int, values) -> None:
         self.w.sub(field).interpolate(values)
+        self.impose_constraints()
+
+    def impose_constraints(self) -> None:
+        """Slave dofs from their masters (dolfinx_mpc's backsubstitution adds to the slave
+        entries, so they are cleared first)."""
         self.w.x.scatter_forward()
+        self.w.x.array[self.mpc.slaves] = 0.0
         self.mpc.backsubstitution(self.w.vector)
         self.w.x.scatter_forward()
 

@@ -258,5 +258,5 @@ def test_checkpoint_files_are_complete(shared_tmp_path, comm):
     solve_interval(cfg, comm, progress=False, outdir=shared_tmp_path)
     comm.Barrier()
     names = sorted(p.name for p in (shared_tmp_path / "checkpoint").iterdir())
-    expected = sorted(["meta.json", "driver_6.npz"] + [f"state_6_rank{r}.npz" for r in range(comm.size)])
+    expected = sorted(["meta.json", "driver_6.npz", "state_6.npz"])
     assert names == expected

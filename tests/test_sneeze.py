@@ -105,6 +105,6 @@ def test_restart_repeats_the_uninterrupted_sneeze(coarse, tmp_path_factory):
     assert not part.completed and "resume with" in part.message
     again = run_sneeze(cfg, path + "/part", comm, progress=False, plots=False, restart=path + "/part")
     assert again.completed
-    for key in PINNED + ("solid_volume", "M_s"):
+    for key in PINNED + ("solid_volume", "sponge_solid"):  # (M_s is round-off here: the body is symmetric)
         scale = np.abs(full.series[key]).max()
         assert np.abs(again.series[key] - full.series[key]).max() <= 1e-12 * scale, key
