@@ -100,7 +100,9 @@ def _cmd_run(args) -> int:
     return EXIT_OK if solution.completed else EXIT_SOLVER_STOPPED
 
 
-COARSE_3D_SIZE_FACTOR = 3.0  # `sneeze --dim 3` without a [mesh] size_factor: a coarse 3D mesh
+# `sneeze --dim 3`: what the config does not set. The coarsest mesh that resolves the walls
+# (2241 cells, 45k unknowns) and 10 steps: direct LU costs ~140 s per factorisation there
+COARSE_3D = {"mesh": {"size_factor": 6.0}, "time": {"dt": 60.0}, "output": {"interval": 60.0}}
 
 
 def _cmd_sneeze(args) -> int:
@@ -117,8 +119,11 @@ def _cmd_sneeze(args) -> int:
                 given = tomllib.loads(Path(args.config).read_text())
             except tomllib.TOMLDecodeError:
                 given = {}  # load_sneeze_config reports it
-        if args.dim == 3 and "size_factor" not in given.get("mesh", {}):
-            overrides["mesh"] = {"size_factor": COARSE_3D_SIZE_FACTOR}
+        if args.dim == 3:
+            for section, values in COARSE_3D.items():
+                unset = {k: v for k, v in values.items() if k not in given.get(section, {})}
+                if unset:
+                    overrides[section] = unset
     cfg = load_sneeze_config(args.config, overrides)
     from .checkpoint import StopRequest
     from .parallel import root_print, world
