@@ -265,31 +265,31 @@ def _tag_entities(geo: SpongeGeometry, markers: Markers, body: list[int]) -> dic
     return fibre_curves
 
 
-def _size_field(geo: SpongeGeometry, fibre_curves: dict, size_factor: float) -> None:
-    f = size_factor
+def _threshold(distance_to: list[int], dim: int, size_min: float, size_max: float, dist_min: float,
+               dist_max: float) -> int:
+    """A gmsh Threshold field on the distance to entities of dimension ``dim`` (curves or surfaces)."""
     field = gmsh.model.mesh.field
-    d = geo.dim
-    refine = sum(fibre_curves.values(), [])
-    body_surfaces = [t for _, t in gmsh.model.getEntities(d - 1)]
     distance = field.add("Distance")
-    field.setNumbers(distance, "CurvesList", refine)
-    field.setNumber(distance, "NumPointsPerCurve", 100)
-    near_fibre = field.add("Threshold")
-    field.setNumber(near_fibre, "InField", distance)
-    field.setNumber(near_fibre, "SizeMin", f * geo.h_fibre)
-    field.setNumber(near_fibre, "SizeMax", f * geo.h_bath)
-    field.setNumber(near_fibre, "DistMin", 0.5 * geo.wall_thickness)
-    field.setNumber(near_fibre, "DistMax", 2.0 * geo.body_width)
-    surface_distance = field.add("Distance")
-    field.setNumbers(surface_distance, "CurvesList" if d == 2 else "SurfacesList", body_surfaces)
-    if d == 2:
-        field.setNumber(surface_distance, "NumPointsPerCurve", 100)
-    near_body = field.add("Threshold")
-    field.setNumber(near_body, "InField", surface_distance)
-    field.setNumber(near_body, "SizeMin", f * geo.h_body)
-    field.setNumber(near_body, "SizeMax", f * geo.h_bath)
-    field.setNumber(near_body, "DistMin", 0.2 * geo.body_width)
-    field.setNumber(near_body, "DistMax", 1.5 * geo.body_width)
+    field.setNumbers(distance, "CurvesList" if dim == 1 else "SurfacesList", distance_to)
+    if dim == 1:
+        field.setNumber(distance, "NumPointsPerCurve", 100)
+    threshold = field.add("Threshold")
+    field.setNumber(threshold, "InField", distance)
+    for key, value in (("SizeMin", size_min), ("SizeMax", size_max), ("DistMin", dist_min), ("DistMax", dist_max)):
+        field.setNumber(threshold, key, value)
+    return threshold
+
+
+def _size_field(geo: SpongeGeometry, fibre_curves: dict, body: list[int], size_factor: float) -> None:
+    """Fine near the fibres, finer than the bath near the body's surface, coarse far away."""
+    f = size_factor
+    d = geo.dim
+    surface = [tag for _, tag in gmsh.model.getBoundary([(d, t) for t in body], oriented=False)]
+    near_fibre = _threshold(sum(fibre_curves.values(), []), 1, f * geo.h_fibre, f * geo.h_bath,
+                            0.5 * geo.wall_thickness, 2.0 * geo.body_width)
+    near_body = _threshold(surface, d - 1, f * geo.h_body, f * geo.h_bath, 0.2 * geo.body_width,
+                           1.5 * geo.body_width)
+    field = gmsh.model.mesh.field
     smallest = field.add("Min")
     field.setNumbers(smallest, "FieldsList", [near_fibre, near_body])
     field.setAsBackgroundMesh(smallest)
@@ -348,7 +348,7 @@ def build_sponge_mesh(geo: SpongeGeometry, comm: MPI.Comm = MPI.COMM_WORLD, mark
         else:
             body = _build_model(geo, markers)
             fibre_curves = _tag_entities(geo, markers, body)
-            _size_field(geo, fibre_curves, size_factor)
+            _size_field(geo, fibre_curves, body, size_factor)
             gmsh.option.setNumber("Mesh.Algorithm", 6)
             gmsh.model.mesh.generate(geo.dim)
             gmsh.model.mesh.setOrder(1)

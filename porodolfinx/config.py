@@ -328,8 +328,20 @@ SECTIONS: dict[str, type] = {
 }
 
 
+class SectionedConfig:
+    """Shared by the root configuration dataclasses: a dict view and section-wise replace."""
+
+    def to_dict(self) -> dict[str, dict]:
+        return dataclasses.asdict(self)
+
+    def replace(self, **sections: dict):
+        """A copy with some keys changed, e.g. ``cfg.replace(model={"K": 0.0})``."""
+        updated = {name: dataclasses.replace(getattr(self, name), **values) for name, values in sections.items()}
+        return dataclasses.replace(self, **updated)
+
+
 @dataclasses.dataclass(frozen=True)
-class Config:
+class Config(SectionedConfig):
     """A complete, validated run configuration."""
 
     model: ModelConfig = ModelConfig()
@@ -354,14 +366,6 @@ class Config:
         if self.initial.kind == "mode":
             _require(2 * self.initial.mode < self.domain.cells, "initial", "mode", self.initial.mode,
                      f"must be < cells/2 = {self.domain.cells // 2} to be resolved")
-
-    def to_dict(self) -> dict[str, dict]:
-        return dataclasses.asdict(self)
-
-    def replace(self, **sections: dict) -> "Config":
-        """A copy with some keys changed, e.g. ``cfg.replace(model={"K": 0.0})``."""
-        updated = {name: dataclasses.replace(getattr(self, name), **values) for name, values in sections.items()}
-        return dataclasses.replace(self, **updated)
 
 
 def _suggest(name: str, choices) -> str:

@@ -526,13 +526,20 @@ def snapshot_plots(run: SneezeRun, outdir: Path) -> list[Path]:
     fig, ax = plt.subplots(figsize=(7, 6))
     shade = ax.tricontourf(tri, speed, levels=30, cmap="viridis")
     fig.colorbar(shade, ax=ax, label="water speed [um/s]")
-    pick = np.random.default_rng(0).choice(len(xy), size=min(600, len(xy)), replace=False)
-    ax.quiver(xy[pick, 0], xy[pick, 1], values[pick, 0], values[pick, 1], color="w", scale_units="xy")
+    gx, gy = np.meshgrid(np.linspace(xy[:, 0].min(), xy[:, 0].max(), 90),
+                         np.linspace(xy[:, 1].min(), xy[:, 1].max(), 75))
+    ux = mtri.LinearTriInterpolator(tri, values[:, 0])(gx, gy)
+    uy = mtri.LinearTriInterpolator(tri, values[:, 1])(gx, gy)
+    if np.ma.filled(np.hypot(ux, uy), 0.0).max() > 0:
+        ax.streamplot(gx, gy, np.ma.filled(ux, 0.0), np.ma.filled(uy, 0.0), color="w", density=1.2, linewidth=0.6,
+                      arrowsize=0.7)
     geo = run.cfg.sponge
     w, a, h = 0.5 * geo.body_width, geo.atrium_half_width, geo.body_height
     ax.plot([-w, -w, -a, -a], [0, h, h, geo.base_thickness], "r-", lw=1)
     ax.plot([w, w, a, a], [0, h, h, geo.base_thickness], "r-", lw=1)
     ax.plot([-a, a], [geo.base_thickness] * 2, "r-", lw=1)
+    ax.set_xlim(xy[:, 0].min(), xy[:, 0].max())
+    ax.set_ylim(xy[:, 1].min(), xy[:, 1].max())
     ax.set_aspect("equal")
     ax.set_xlabel("x [mm]")
     ax.set_ylabel("y [mm]")

@@ -14,7 +14,7 @@ from pathlib import Path
 
 from geometry.sponge import SpongeGeometry
 
-from .config import FemConfig, SolverConfig, _require, _require_choice, _require_finite
+from .config import FemConfig, SectionedConfig, SolverConfig, _require, _require_choice, _require_finite
 
 
 @dataclasses.dataclass(frozen=True)
@@ -182,7 +182,9 @@ SNEEZE_SECTIONS: dict[str, type] = {
 
 
 @dataclasses.dataclass(frozen=True)
-class SneezeConfig:
+class SneezeConfig(SectionedConfig):
+    """A complete, validated sneeze configuration."""
+
     sponge: SpongeGeometry = SpongeGeometry()
     material: MaterialSection = MaterialSection()
     protocol: ProtocolSection = ProtocolSection()
@@ -204,13 +206,6 @@ class SneezeConfig:
     @property
     def end_time(self) -> float:
         return self.time.t_end or self.protocol.duration
-
-    def to_dict(self) -> dict[str, dict]:
-        return dataclasses.asdict(self)
-
-    def replace(self, **sections: dict) -> "SneezeConfig":
-        updated = {name: dataclasses.replace(getattr(self, name), **values) for name, values in sections.items()}
-        return dataclasses.replace(self, **updated)
 
 
 def load_sneeze_config(path, overrides: dict | None = None) -> SneezeConfig:

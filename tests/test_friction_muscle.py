@@ -49,3 +49,20 @@ def test_fibre_stress_follows_the_pushed_forward_fibre(case):
     computed = np.array([[integrate(s[i, j], msh) for j in range(2)] for i in range(2)])
     assert np.allclose(computed, expected, atol=1e-13)
     assert abs(np.trace(computed) - tension) < 1e-13
+
+
+def test_fibre_array_is_normalised_and_matches_the_angle():
+    import ufl
+    from dolfinx import mesh as dmesh
+    from dolfinx import fem
+    from mpi4py import MPI
+
+    from porodolfinx.config import MuscleConfig
+    from porodolfinx.muscle import fibre_direction
+
+    msh = dmesh.create_unit_square(MPI.COMM_SELF, 1, 1)
+    by_array = fibre_direction(MuscleConfig(fibre=(2.0, 2.0)), 2)
+    by_angle = fibre_direction(MuscleConfig(fibre_angle=45.0), 2)
+    difference = ufl.dot(by_array - by_angle, by_array - by_angle) * ufl.dx(domain=msh)
+    assert fem.assemble_scalar(fem.form(difference)) < 1e-30
+    assert abs(fem.assemble_scalar(fem.form(ufl.dot(by_array, by_array) * ufl.dx(domain=msh))) - 1) < 1e-15
