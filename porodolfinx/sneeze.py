@@ -11,10 +11,11 @@ Volume bookkeeping. With both constituents incompressible and the solid kept in 
 box, the mixture flux through the open top integrates to zero: a sponge does not
 raise the water level, the water it expels fills the room its body gave up. The
 checks are therefore: the solid volume int (1-g) is conserved; the sponge volume
-V = int chi(X) dx (chi the body indicator of the label) decreases exactly by the water
-that leaves the body, whose rate is -int g (u_f - u_s) . grad chi(X) dx (the seepage
-through the moving body surface); and the water through the osculum section is
-recorded as the expelled volume.
+V = int chi(X) dx (chi the body indicator of the label) decreases by the water that
+leaves the body, whose rate is the seepage -int g (u_f - u_s) . grad chi_h dx through
+the moving body surface (chi_h: chi(X) in the multiplier's space); the consistent flux
+through the open top stays zero; and the water through the osculum section is recorded
+as the expelled volume.
 """
 
 from __future__ import annotations
@@ -43,8 +44,6 @@ from .timestepping import SolverError, TimeStepper
 
 MM = 1e-3  # the length unit, m
 VOLUME_QUADRATURE_DEGREE = {2: 20, 3: 10}  # 3D: 20 would mean 1771 points per cell and a long JIT
-
-
 STEP_CLAMP = 10.0  # tanh(20) = 1 - 8e-18; UFL differentiates tanh through cosh, which overflows far out
 
 
@@ -57,6 +56,8 @@ class UflSteps:
 
 
 class NumpySteps:
+    """The same step for numpy arrays (fibre output, checks)."""
+
     @staticmethod
     def step(s):
         return 0.5 * (1 + np.tanh(2 * np.clip(s, -STEP_CLAMP, STEP_CLAMP)))
