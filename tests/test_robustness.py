@@ -227,7 +227,7 @@ def test_sigint_writes_a_checkpoint_and_the_run_resumes(tmp_path, comm):
     assert profiles["t"].shape == full.t.shape
 
 
-def _signal_in_process(tmp_path, comm):
+def _signal_in_process(tmp_path, comm, signum=signal.SIGINT):
     import os
 
     from porodolfinx.checkpoint import StopRequest
@@ -237,11 +237,16 @@ def _signal_in_process(tmp_path, comm):
                            time=dict(t_end=1.0, dt=0.1), output=dict(interval=0.5))
     with StopRequest() as stop:
         if comm.rank == 0:
-            os.kill(os.getpid(), signal.SIGINT)
+            os.kill(os.getpid(), signum)
         result = solve_interval(cfg, comm, progress=False, outdir=out, stop=stop)
     assert not result.completed and "interrupted at t = 0.1 (step 1)" in result.message
     comm.Barrier()
     assert json.loads((tmp_path.__class__(out) / "checkpoint" / "meta.json").read_text())["step"] == 1
+
+
+def test_sigterm_stops_after_the_step_with_a_checkpoint(tmp_path, comm):
+    """SIGTERM (as a batch system sends) to rank 0 alone: both ranks finish the step and stop."""
+    _signal_in_process(tmp_path, comm, signal.SIGTERM)
 
 
 def test_potential_registry_matches_the_config_choices():
