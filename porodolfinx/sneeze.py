@@ -202,34 +202,27 @@ class SneezeRun:
         up = ufl.unit_vector(msh.geometry.dim - 1, msh.geometry.dim)
         n = ufl.FacetNormal(msh)
 
-        def forms(w):
-            f = Fields.of(w)
-            g = model.porosity(f)
-            chi = self.tissue(model.label(f))
-            return {
-                "osculum_flux": ufl.avg(g * ufl.dot(f.u_f, up)) * dS(markers.osculum),
-                "outflow_flux": g * ufl.dot(f.u_f, n) * ds(markers.bath_top),
-                "sponge_volume": chi * dx_volume,
-                "solid_volume": (1 - g) * dx_volume,
-                "sponge_solid": chi * (1 - g) * dx_volume,
-            }
-
-        self._state_forms = {k: fem.form(v) for k, v in forms(st.w).items()}
-        mid = Fields.of(st.w).midpoint(Fields.of(st.w_old))
-        g = model.porosity(mid)
-        chi = self.tissue(model.label(mid))
+        state = Fields.of(st.w)
+        g = model.porosity(state)
+        chi = self.tissue(model.label(state))
+        self._state_forms = {
+            "sponge_volume": fem.form(chi * dx_volume),
+            "solid_volume": fem.form((1 - g) * dx_volume),
+            "sponge_solid": fem.form(chi * (1 - g) * dx_volume),
+        }
+        # fluxes through the osculum section and the top's surface, at the step midpoint
+        mid = state.midpoint(Fields.of(st.w_old))
+        g_mid = model.porosity(mid)
         self._mid_forms = {
-            "osculum_flux": fem.form(ufl.avg(g * ufl.dot(mid.u_f, up)) * dS(markers.osculum)),
-            "outflow_flux": fem.form(g * ufl.dot(mid.u_f, n) * ds(markers.bath_top)),
+            "osculum_flux": fem.form(ufl.avg(g_mid * ufl.dot(mid.u_f, up)) * dS(markers.osculum)),
+            "outflow_flux": fem.form(g_mid * ufl.dot(mid.u_f, n) * ds(markers.bath_top)),
         }
         # seepage out of the body, -int g (u_f - u_s) . grad chi_h with chi_h the body indicator
         # interpolated into the multiplier's space: the discrete constraint then holds for it exactly
         # (int flux . grad chi_h = 0), and its rate is the body's volume rate up to chi - chi_h
         Q = fem.FunctionSpace(msh, ("Lagrange", self.cfg.fem.degree - 1))
         self._body_h = fem.Function(Q)
-        state = Fields.of(st.w)
-        self._body_expression = fem.Expression(self.tissue(model.label(state)), Q.element.interpolation_points())
-        g = model.porosity(state)
+        self._body_expression = fem.Expression(chi, Q.element.interpolation_points())
         self._seepage = fem.form(-g * ufl.dot(state.u_f - state.u_s, ufl.grad(self._body_h)) * dx)
         # the consistent (variational) flux through the open top: int F . grad q_top, q_top = 1 on
         # the top's nodes and 0 elsewhere, F = g u_f + (1-g) u_s (the surface integral converges at
@@ -245,19 +238,16 @@ class SneezeRun:
         """(seepage out of the body, consistent outflow through the top) at the current state,
         nondimensional volume per time."""
         self._body_h.interpolate(self._body_expression)
-        return self._integral(self._seepage), self._integral(self._consistent_outflow)
-
-    def _integral(self, form) -> float:
-        return self.comm.allreduce(fem.assemble_scalar(form), op=MPI.SUM)
+        return self.stepper.integral(self._seepage), self.stepper.integral(self._consistent_outflow)
 
     def state_integrals(self) -> dict[str, float]:
-        return {k: self._integral(f) for k, f in self._state_forms.items()}
+        return {k: self.stepper.integral(f) for k, f in self._state_forms.items()}
 
     def midpoint_fluxes(self) -> dict[str, float]:
-        return {k: self._integral(f) for k, f in self._mid_forms.items()}
+        return {k: self.stepper.integral(f) for k, f in self._mid_forms.items()}
 
 
-def _physical(row: dict, units: Units, dim: int) -> dict:
+def _physical(row: dict, units: Units) -> dict:
     """Nondimensional diagnostics to physical units (volumes in mm^3; in 2D per mm of depth)."""
     volume_mm3 = 1.0  # lengths are in mm already
     momentum = units.density * MM ** 3 * MM / units.time  # kg m/s
@@ -395,7 +385,7 @@ def run_sneeze(cfg: SneezeConfig, outdir: str | Path, comm: MPI.Comm = MPI.COMM_
         row.update(run.state_integrals())
         row.update(totals, osculum_tension=run.muscle.tension("osculum", st.t),
                    wall_tension=run.muscle.tension("wall", st.t), newton_iterations=newton, krylov_iterations=krylov)
-        rows.append(_physical(row, units, cfg.sponge.dim))
+        rows.append(_physical(row, units))
         writers.write(st.t * units.time)
         if root:  # flushed every output step, atomically
             write_timeseries(outdir, {k: np.array([r[k] for r in rows]) for k in rows[0]})

@@ -212,15 +212,16 @@ class TimeStepper:
                 at = ", ".join(f"{c:.4g}" for c in point)
                 raise StateError(f"{name} violated: value {value:.6g} at x = ({at})")
 
-    def _integral(self, form) -> float:
+    def integral(self, form) -> float:
+        """A compiled scalar form assembled over all ranks."""
         return self.comm.allreduce(fem.assemble_scalar(form), op=MPI.SUM)
 
     def diagnostics(self) -> dict[str, float]:
-        M_f = np.array([self._integral(f) for f in self._M_f])
-        M_s = np.array([self._integral(f) for f in self._M_s])
-        dissipation, power = (self._integral(f) for f in self._rates)
-        out = dict(t=self.t, M_s=M_s[0], M_f=M_f[0], M=M_s[0] + M_f[0], E=self._integral(self._E),
-                   dissipation=dissipation, muscle_power=power, M_gross=self._integral(self._M_scale))
+        M_f = np.array([self.integral(f) for f in self._M_f])
+        M_s = np.array([self.integral(f) for f in self._M_s])
+        dissipation, power = (self.integral(f) for f in self._rates)
+        out = dict(t=self.t, M_s=M_s[0], M_f=M_f[0], M=M_s[0] + M_f[0], E=self.integral(self._E),
+                   dissipation=dissipation, muscle_power=power, M_gross=self.integral(self._M_scale))
         for i in range(1, len(M_f)):  # further components: M_s_1, M_f_1, M_1 (y), ...
             out[f"M_s_{i}"], out[f"M_f_{i}"], out[f"M_{i}"] = M_s[i], M_f[i], M_s[i] + M_f[i]
         if self.cfg.model.kind == "doubly_incompressible":
@@ -242,7 +243,7 @@ class TimeStepper:
 
     def midpoint_rates(self) -> tuple[float, float]:
         """(dissipation, muscle power) at the midpoint of the last step."""
-        return tuple(self._integral(f) for f in self._rates_mid)
+        return tuple(self.integral(f) for f in self._rates_mid)
 
     # -- state ---------------------------------------------------------------------
     def set_initial(self, field: int, values) -> None:
