@@ -105,6 +105,27 @@ def read_meta(outdir, comm) -> dict:
     return meta
 
 
+def check_same_config(meta: dict, cfg, restart, may_differ: tuple = ()) -> None:
+    """A restart continues the same run: the resolved configuration must equal the checkpoint's,
+    compared as TOML values (tuples are arrays there), except the (section, key) pairs in
+    ``may_differ``."""
+    import tomllib
+
+    from .config import dumps_toml
+
+    saved = tomllib.loads(meta["config"])
+    current = tomllib.loads(dumps_toml(cfg))
+    for section in sorted(set(saved) | set(current)):
+        for key in sorted(set(saved.get(section, {})) | set(current.get(section, {}))):
+            if (section, key) in may_differ:
+                continue
+            then, now = saved.get(section, {}).get(key), current.get(section, {}).get(key)
+            if now != then:
+                allowed = ", ".join(f"[{s}] {k}" for s, k in may_differ) or "nothing"
+                raise CheckpointError(f"--restart {restart}: [{section}] {key} = {now!r} differs from the "
+                                      f"checkpoint's {then!r}; only {allowed} may change")
+
+
 def restore_checkpoint(outdir, stepper, meta: dict) -> dict:
     """Load the state into ``stepper``; returns rank 0's driver arrays (empty elsewhere)."""
     comm = stepper.comm

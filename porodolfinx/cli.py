@@ -27,16 +27,20 @@ def _error(message: str) -> int:
 SNEEZE_ONLY_SECTIONS = ("sponge", "material", "protocol", "mesh", "boundary")
 
 
-def _is_sneeze_config(path) -> bool:
+def _peek_toml(path) -> dict:
+    """The file's tables if it is readable TOML, else {} (the config loader reports the error)."""
     import tomllib
 
     if path is None or not Path(path).is_file():
-        return False
+        return {}
     try:
-        data = tomllib.loads(Path(path).read_text())
+        return tomllib.loads(Path(path).read_text())
     except (tomllib.TOMLDecodeError, UnicodeDecodeError):
-        return False  # load_config reports it
-    return any(section in data for section in SNEEZE_ONLY_SECTIONS)
+        return {}
+
+
+def _is_sneeze_config(path) -> bool:
+    return any(section in _peek_toml(path) for section in SNEEZE_ONLY_SECTIONS)
 
 
 def _cmd_validate(args) -> int:
@@ -106,19 +110,12 @@ COARSE_3D = {"mesh": {"size_factor": 6.0}, "time": {"dt": 60.0}, "output": {"int
 
 
 def _cmd_sneeze(args) -> int:
-    import tomllib
-
     from .sneeze_config import load_sneeze_config
 
     overrides = {}
     if args.dim is not None:
         overrides["sponge"] = {"dim": args.dim}
-        given = {}
-        if args.config is not None and Path(args.config).is_file():
-            try:
-                given = tomllib.loads(Path(args.config).read_text())
-            except tomllib.TOMLDecodeError:
-                given = {}  # load_sneeze_config reports it
+        given = _peek_toml(args.config)
         if args.dim == 3:
             for section, values in COARSE_3D.items():
                 unset = {k: v for k, v in values.items() if k not in given.get(section, {})}

@@ -48,6 +48,13 @@ def _require_finite(section: str, obj) -> None:
             _require(math.isfinite(value), section, field.name, value, "must be a finite number")
 
 
+def require_multiple_of_dt(section: str, key: str, value: float, dt: float, context: str = "") -> None:
+    """``value`` (t_end, an output interval) must be a whole number of steps ``dt``."""
+    ratio = value / dt
+    _require(abs(ratio - round(ratio)) <= 1e-9 * max(1.0, ratio), section, key, value,
+             f"must be a whole multiple of [time] dt = {dt!r}{context}")
+
+
 def _require_choice(section: str, key: str, value: str, choices: tuple[str, ...]) -> None:
     if value not in choices:
         close = difflib.get_close_matches(value, choices, n=1)
@@ -315,21 +322,15 @@ class SolverConfig:
                  self.prefix, "must be letters/digits ending in '_'")
 
 
-SECTIONS: dict[str, type] = {
-    "model": ModelConfig,
-    "muscle": MuscleConfig,
-    "domain": DomainConfig,
-    "time": TimeConfig,
-    "output": OutputConfig,
-    "initial": InitialConfig,
-    "reduced": ReducedConfig,
-    "fem": FemConfig,
-    "solver": SolverConfig,
-}
-
-
 class SectionedConfig:
-    """Shared by the root configuration dataclasses: a dict view and section-wise replace."""
+    """Shared by the root configuration dataclasses: their sections (the fields), a dict view
+    and section-wise replace."""
+
+    @classmethod
+    def sections(cls) -> dict[str, type]:
+        """TOML section name -> section dataclass, in the order of the fields."""
+        hints = typing.get_type_hints(cls)
+        return {field.name: hints[field.name] for field in dataclasses.fields(cls)}
 
     def to_dict(self) -> dict[str, dict]:
         return dataclasses.asdict(self)
@@ -366,6 +367,8 @@ class Config(SectionedConfig):
         if self.initial.kind == "mode":
             _require(2 * self.initial.mode < self.domain.cells, "initial", "mode", self.initial.mode,
                      f"must be < cells/2 = {self.domain.cells // 2} to be resolved")
+
+
 
 
 def _suggest(name: str, choices) -> str:
@@ -410,8 +413,9 @@ def _build_section(name: str, cls: type, values: dict):
     return cls(**kwargs)
 
 
-def config_from_dict(data: dict, sections: dict[str, type] = SECTIONS, root: type = Config):
+def config_from_dict(data: dict, root: type = Config):
     """Validate a nested dict (as parsed from TOML) into ``root`` (default :class:`Config`)."""
+    sections = root.sections()
     for name in data:
         if name not in sections:
             raise ConfigError(f"[{name}]: unknown section{_suggest(name, sections)}; "
@@ -420,7 +424,7 @@ def config_from_dict(data: dict, sections: dict[str, type] = SECTIONS, root: typ
     return root(**built)
 
 
-def load_config(path: str | Path | None, sections: dict[str, type] = SECTIONS, root: type = Config):
+def load_config(path: str | Path | None, root: type = Config):
     """Read and validate a TOML configuration file; ``None`` gives the defaults."""
     if path is None:
         return root()
@@ -432,7 +436,7 @@ def load_config(path: str | Path | None, sections: dict[str, type] = SECTIONS, r
             data = tomllib.load(f)
     except tomllib.TOMLDecodeError as err:
         raise ConfigError(f"config file {str(path)!r}: not valid TOML ({err})") from None
-    return config_from_dict(data, sections, root)
+    return config_from_dict(data, root)
 
 
 def _toml_value(value) -> str:

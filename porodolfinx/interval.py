@@ -139,7 +139,7 @@ def solve_interval(cfg: Config, comm: MPI.Comm = MPI.COMM_WORLD, progress: bool 
     checkpoint to continue from; ``stop``: a :class:`porodolfinx.checkpoint.StopRequest`
     (SIGINT/SIGTERM); ``stop_after_steps``: stop as if signalled after that many steps.
     """
-    from .checkpoint import read_meta, restore_checkpoint, write_checkpoint
+    from .checkpoint import check_same_config, read_meta, restore_checkpoint, write_checkpoint
     from .config import dumps_toml
 
     steps, every = step_counts(cfg)
@@ -170,7 +170,7 @@ def solve_interval(cfg: Config, comm: MPI.Comm = MPI.COMM_WORLD, progress: bool 
 
     if restart is not None:
         meta = read_meta(restart, comm)
-        _check_same_config(meta["config"], cfg, restart)
+        check_same_config(meta, cfg, restart, may_differ=(("time", "t_end"),))
         arrays = restore_checkpoint(restart, stepper, meta)
         rows[:] = meta["driver"]["rows"]
         acc.update(meta["driver"]["acc"])
@@ -270,23 +270,3 @@ def _timeseries(rows: list[dict], cfg: Config) -> dict[str, np.ndarray]:
     if "D_min" in series:
         series["D_mean"] = 0.5 * (series["D_min"] + series["D_max"])
     return series
-
-
-def _check_same_config(saved_text: str, cfg: Config, restart) -> None:
-    """A restart continues the same run: only [time] t_end may differ."""
-    import tomllib
-
-    from .checkpoint import CheckpointError
-
-    from .config import dumps_toml
-
-    saved = tomllib.loads(saved_text)
-    current = tomllib.loads(dumps_toml(cfg))  # compared as TOML values (tuples are arrays there)
-    for section, values in saved.items():
-        for key, value in values.items():
-            if (section, key) == ("time", "t_end"):
-                continue
-            now = current.get(section, {}).get(key)
-            if now != value:
-                raise CheckpointError(f"--restart {restart}: [{section}] {key} = {now!r} differs from the "
-                                      f"checkpoint's {value!r}; only [time] t_end may change")

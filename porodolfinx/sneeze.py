@@ -344,7 +344,7 @@ def run_sneeze(cfg: SneezeConfig, outdir: str | Path, comm: MPI.Comm = MPI.COMM_
     ``sneeze_restart_<step>.xdmf``). A checkpoint also renews the kept Jacobian, so that a
     restarted run repeats the uninterrupted one exactly.
     """
-    from .checkpoint import read_meta, restore_checkpoint, write_checkpoint
+    from .checkpoint import check_same_config, read_meta, restore_checkpoint, write_checkpoint
     from .config import dumps_toml
     from .progress import ProgressLine
 
@@ -353,11 +353,8 @@ def run_sneeze(cfg: SneezeConfig, outdir: str | Path, comm: MPI.Comm = MPI.COMM_
     root = comm.rank == 0
     config_text = dumps_toml(cfg)
     meta = read_meta(restart, comm) if restart is not None else None
-    if meta is not None and meta["config"] != config_text:
-        from .checkpoint import CheckpointError
-
-        raise CheckpointError(f"--restart {restart}: the configuration differs from the checkpoint's "
-                              f"(see {Path(restart) / 'checkpoint' / 'meta.json'})")
+    if meta is not None:
+        check_same_config(meta, cfg, restart)
     if root:
         outdir.mkdir(parents=True, exist_ok=True)
         write_text(outdir / "config.toml", config_text)

@@ -14,7 +14,8 @@ from pathlib import Path
 
 from geometry.sponge import SpongeGeometry
 
-from .config import FemConfig, SectionedConfig, SolverConfig, _require, _require_choice, _require_finite
+from .config import (FemConfig, SectionedConfig, SolverConfig, _require, _require_choice, _require_finite,
+                     require_multiple_of_dt)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -168,19 +169,6 @@ class SneezeSolver(SolverConfig):
     prefix: str = "porodolfinx_sneeze_"
 
 
-SNEEZE_SECTIONS: dict[str, type] = {
-    "sponge": SpongeGeometry,
-    "material": MaterialSection,
-    "protocol": ProtocolSection,
-    "mesh": MeshSection,
-    "boundary": BoundarySection,
-    "time": SneezeTimeSection,
-    "output": SneezeOutputSection,
-    "fem": SneezeFem,
-    "solver": SneezeSolver,
-}
-
-
 @dataclasses.dataclass(frozen=True)
 class SneezeConfig(SectionedConfig):
     """A complete, validated sneeze configuration."""
@@ -199,9 +187,7 @@ class SneezeConfig(SectionedConfig):
         t_end = self.end_time
         _require(t_end >= self.time.dt, "time", "t_end", t_end, f"must be >= dt = {self.time.dt!r}")
         for key, section, value in (("t_end", "time", t_end), ("interval", "output", self.output.interval)):
-            ratio = value / self.time.dt
-            _require(abs(ratio - round(ratio)) <= 1e-9 * max(1.0, ratio), section, key, value,
-                     f"must be a whole multiple of [time] dt = {self.time.dt!r}")
+            require_multiple_of_dt(section, key, value, self.time.dt)
 
     @property
     def end_time(self) -> float:
@@ -212,7 +198,7 @@ def load_sneeze_config(path, overrides: dict | None = None) -> SneezeConfig:
     """A partial TOML file completed from the defaults; ``overrides`` as ``{section: {key: value}}``."""
     from .config import load_config
 
-    cfg = load_config(path, SNEEZE_SECTIONS, SneezeConfig)
+    cfg = load_config(path, SneezeConfig)
     cfg = cfg.replace(**overrides) if overrides else cfg
     check_mesh_file(cfg)
     return cfg

@@ -19,7 +19,7 @@ from dolfinx import fem
 from mpi4py import MPI
 from petsc4py import PETSc
 
-from .config import Config, ConfigError
+from .config import Config, require_multiple_of_dt
 from .forms import Fields, PorousModel
 
 FIELD_NAMES = ("xi", "phi", "u_f", "u_s", "lam")
@@ -54,12 +54,9 @@ def step_counts(cfg: Config) -> tuple[int, int]:
     if cfg.time.adaptive:  # steps land on the output times by construction
         return 0, 0
     dt = cfg.time.dt
-    steps, every = cfg.time.t_end / dt, cfg.output.interval / dt
-    for key, section, ratio in (("t_end", "time", steps), ("interval", "output", every)):
-        if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio):
-            raise ConfigError(f"[{section}] {key} = {getattr(getattr(cfg, section), key)!r}: must be a whole "
-                              f"multiple of [time] dt = {dt!r} for the FEniCSx solver")
-    return int(round(steps)), max(1, int(round(every)))
+    for key, section, value in (("t_end", "time", cfg.time.t_end), ("interval", "output", cfg.output.interval)):
+        require_multiple_of_dt(section, key, value, dt, " for the FEniCSx solver")
+    return int(round(cfg.time.t_end / dt)), max(1, int(round(cfg.output.interval / dt)))
 
 
 class TimeStepper:

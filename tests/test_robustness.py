@@ -12,7 +12,7 @@ import pytest
 
 from porodolfinx.checkpoint import CheckpointError
 from porodolfinx.cli import main
-from porodolfinx.config import Config, ConfigError
+from porodolfinx.config import Config
 from porodolfinx.interval import interval_stepper, solve_interval
 from porodolfinx.timestepping import StateError
 
