@@ -25,7 +25,7 @@ from pathlib import Path
 MODEL_KINDS = ("compressible_matrix", "doubly_incompressible")
 POTENTIAL_KINDS = ("paper",)  # names of porodolfinx.potentials.POTENTIALS
 FRICTION_KINDS = ("constant", "kozeny_carman")
-LINEAR_SOLVERS = ("mumps", "petsc_options")
+LINEAR_SOLVERS = ("mumps", "block", "petsc_options")
 MUSCLE_KINDS = ("pulse", "travelling", "patch", "none")
 INITIAL_KINDS = ("rest", "gaussian", "mode")
 DERIVATIVE_KINDS = ("central", "spectral")
@@ -165,7 +165,8 @@ class DomainConfig:
     def __post_init__(self):
         _require_finite("domain", self)
         _require(self.L > 0.0, "domain", "L", self.L, "must be > 0")
-        _require(self.cells >= 8, "domain", "cells", self.cells, "must be an integer >= 8")
+        least = 8 if self.dim == 1 else 2
+        _require(self.cells >= least, "domain", "cells", self.cells, f"must be an integer >= {least} (dim = {self.dim})")
         _require(self.dim in (1, 2, 3), "domain", "dim", self.dim, "must be 1, 2 or 3")
         _require_choice("domain", "cell", self.cell, CELL_KINDS)
         _require(self.width > 0.0, "domain", "width", self.width, "must be > 0")
@@ -295,8 +296,11 @@ class SolverConfig:
 
     Newton stops when |residual| <= atol or |increment| <= rtol |state|; the defaults are
     near round-off so that the conserved quantities hold to 1e-10 over long runs.
-    linear_solver "mumps": direct LU; "petsc_options": only what is set under the
-    PETSc options prefix ``prefix`` (e.g. from the command line).
+    linear_solver "mumps": direct LU; "block": FGMRES with the field-split block
+    preconditioner of :mod:`porodolfinx.preconditioner` (AMG on the blocks; relative
+    tolerance 1e-8, scales to 3D); "petsc_options": only what is set under the PETSc
+    options prefix ``prefix`` (e.g. from the command line). The Newton solver's options sit
+    under ``prefix + "newton_"``; any of the defaults can be overridden there.
     reuse_jacobian: keep the factorised Jacobian across iterations and steps while Newton
     still gains a factor ``1 / reuse_contraction`` per iteration (modified Newton; the
     converged solution is the same, each iteration is a back-substitution).

@@ -62,6 +62,17 @@ class Fields:
         return Fields(*(0.5 * (a + b) for a, b in zip(self.values(), other.values())))
 
 
+@dataclasses.dataclass(frozen=True)
+class Rates:
+    """Time derivatives in the equations: of the momenta rho_f g u_f and rho_s u_s and of the
+    label displacements xi and phi."""
+
+    fluid_momentum: ufl.core.expr.Expr
+    solid_momentum: ufl.core.expr.Expr
+    xi: ufl.core.expr.Expr
+    phi: ufl.core.expr.Expr
+
+
 class PorousModel:
     """Constitutive relations and weak forms of one configured model on a mesh.
 
@@ -130,39 +141,50 @@ class PorousModel:
     def residual(self, w, w_old):
         """The implicit-midpoint residual F(w; w_old) tested with the mixed test functions."""
         new, old = Fields.of(w), Fields.of(w_old)
-        mid = new.midpoint(old)
-        eta_s, eta_f, v_f, v_s, q = ufl.TestFunctions(w.function_space)
-        dt, dx = self.dt, self.dx
-        g_new, g_old, g = self.porosity(new), self.porosity(old), self.porosity(mid)
-        rs_new, rs_old, rs = self.solid_density(new), self.solid_density(old), self.solid_density(mid)
+        dt = self.dt
+        rates = Rates(
+            fluid_momentum=self.rho_f * (self.porosity(new) * new.u_f - self.porosity(old) * old.u_f) / dt,
+            solid_momentum=(self.solid_density(new) * new.u_s - self.solid_density(old) * old.u_s) / dt,
+            xi=(new.xi - old.xi) / dt, phi=(new.phi - old.phi) / dt)
+        return self.weak_form(rates, new.midpoint(old), new, new.lam, ufl.TestFunctions(w.function_space))
+
+    def weak_form(self, rates: "Rates", mid: Fields, end: Fields, lam, tests):
+        """The equations tested with ``tests`` = (eta_s, eta_f, v_f, v_s, q): time derivatives
+        ``rates``, every other term at the state ``mid``, the constraint at ``end``, and ``lam``
+        the multiplier (mu, or the projected pressure p), a midpoint quantity.
+
+        The time step passes differences and the midpoint; a manufactured solution passes its
+        exact derivatives and values (:mod:`porodolfinx.manufactured`), so both go through
+        the same terms.
+        """
+        eta_s, eta_f, v_f, v_s, q = tests
+        dx = self.dx
+        g = self.porosity(mid)
+        rs = self.solid_density(mid)
         sigma, p_potential = self.stress_pressure(mid)
         s = self.muscle_stress(mid)
         K = self.friction_coefficient(mid)
         H_s, H_f = self.solid(mid).H, self.fluid(mid).H
 
-        fluid = (self.rho_f * (g_new * new.u_f - g_old * old.u_f) / dt
-                 - K * (mid.u_s - mid.u_f))
-        solid = ((rs_new * new.u_s - rs_old * old.u_s) / dt
-                 - K * (mid.u_f - mid.u_s))
-        F = (ufl.inner(fluid, v_f) - ufl.inner(self.rho_f * g * ufl.outer(mid.u_f, mid.u_f), ufl.grad(v_f))
-             + ufl.inner(solid, v_s) - ufl.inner(rs * ufl.outer(mid.u_s, mid.u_s), ufl.grad(v_s))
+        F = (ufl.inner(rates.fluid_momentum - K * (mid.u_s - mid.u_f), v_f)
+             - ufl.inner(self.rho_f * g * ufl.outer(mid.u_f, mid.u_f), ufl.grad(v_f))
+             + ufl.inner(rates.solid_momentum - K * (mid.u_f - mid.u_s), v_s)
+             - ufl.inner(rs * ufl.outer(mid.u_s, mid.u_s), ufl.grad(v_s))
              + ufl.inner(sigma + s, ufl.grad(v_s))) * dx
         # labels: d_t X + grad X u_s = 0, d_t Y + grad Y u_f = 0 (`evolution_X`)
-        F += (ufl.inner((new.xi - old.xi) / dt + H_s * mid.u_s, eta_s)
-              + ufl.inner((new.phi - old.phi) / dt + H_f * mid.u_f, eta_f)) * dx
+        F += (ufl.inner(rates.xi + H_s * mid.u_s, eta_s) + ufl.inner(rates.phi + H_f * mid.u_f, eta_f)) * dx
         if self.doubly:
             # constraint at t^{n+1}, multiplier at the midpoint (as Crank-Nicolson for
             # incompressible flow): the end-point velocities satisfy it, so they carry no
             # undamped (-1)^n constraint mode
-            flux = g_new * new.u_f + (1 - g_new) * new.u_s
-            F += (ufl.inner(g * v_f + (1 - g) * v_s, ufl.grad(new.lam))
-                  + ufl.inner(flux, ufl.grad(q))) * dx
+            g_end = self.porosity(end)
+            flux = g_end * end.u_f + (1 - g_end) * end.u_s
+            F += (ufl.inner(g * v_f + (1 - g) * v_s, ufl.grad(lam)) + ufl.inner(flux, ufl.grad(q))) * dx
             if self.outflow is not None:
                 n = ufl.FacetNormal(self.msh)
                 F += self.rho_f * g * ufl.dot(mid.u_f, n) * ufl.inner(mid.u_f, v_f) * self.outflow
         else:
-            p = new.lam
-            F += (ufl.inner(g * ufl.grad(p), v_f - v_s) + (p - p_potential) * q) * dx
+            F += (ufl.inner(g * ufl.grad(lam), v_f - v_s) + (lam - p_potential) * q) * dx
         return F
 
     # -- diagnostics (forms at one state) ---------------------------------------------

@@ -109,6 +109,16 @@ def periodic_box_map(cfg: Config):
     return slave, master
 
 
+def interior_pin_point(cfg: Config) -> list[float]:
+    """A mesh vertex off every periodic boundary, where mu is pinned. (On a boundary the pin
+    would be a master of a periodic slave, whose row dolfinx_mpc folds into the pinned row
+    after the condition is applied: Newton then converges only linearly.)"""
+    d = cfg.domain
+    along = -d.L + 2 * d.L * (d.cells // 2) / d.cells
+    across = d.width * (d.cross_cells // 2) / d.cross_cells
+    return [along] + [across] * (d.dim - 1)
+
+
 def interval_stepper(cfg: Config, comm: MPI.Comm = MPI.COMM_WORLD) -> TimeStepper:
     """A :class:`TimeStepper` on the periodic box (an interval in 1D), with the configured initial state.
 
@@ -116,7 +126,7 @@ def interval_stepper(cfg: Config, comm: MPI.Comm = MPI.COMM_WORLD) -> TimeSteppe
     """
     dim = cfg.domain.dim
     msh = periodic_box_mesh(cfg, comm)
-    stepper = TimeStepper(cfg, msh, [periodic_box_map(cfg)], pin_point=[0.0] * dim)
+    stepper = TimeStepper(cfg, msh, [periodic_box_map(cfg)], pin_point=interior_pin_point(cfg))
     if cfg.initial.kind != "rest":
         def vector(values):
             return np.vstack([values] + [np.zeros_like(values)] * (dim - 1))
@@ -241,7 +251,7 @@ def solve_interval(cfg: Config, comm: MPI.Comm = MPI.COMM_WORLD, progress: bool 
             if n % every == 0 or n == steps:
                 record(report.iterations, cfg.time.dt)
             line.update(stepper.t, f"step {n}/{steps}, dt {cfg.time.dt:.3g}, Newton {report.iterations} "
-                                   f"(|F| {report.residual:.1e})")
+                                   f"(|F| {report.residual:.1e}), Krylov {report.linear_iterations}")
             if n < steps and stop_now():
                 interrupted = True
                 break

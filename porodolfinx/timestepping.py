@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import time
 
 import dolfinx.fem.petsc  # noqa: F401  (registers fem.petsc)
 import dolfinx_mpc
@@ -21,6 +22,7 @@ from petsc4py import PETSc
 
 from .config import Config, require_multiple_of_dt
 from .forms import Fields, PorousModel
+from .preconditioner import BlockPreconditioner, InnerSolveError, block_options, reason_name
 
 FIELD_NAMES = ("xi", "phi", "u_f", "u_s", "lam")
 ROUND_OFF_RESIDUAL = 1e-12
@@ -46,7 +48,10 @@ def petsc_options(cfg: Config) -> dict[str, str]:
     """The PETSc options of the Newton linear solver (under ``[solver] prefix``)."""
     if cfg.solver.linear_solver == "mumps":
         return {"ksp_type": "preonly", "pc_type": "lu", "pc_factor_mat_solver_type": "mumps"}
+    if cfg.solver.linear_solver == "block":
+        return block_options(cfg.solver.atol)
     return {}
+
 
 
 def step_counts(cfg: Config) -> tuple[int, int]:
@@ -66,12 +71,16 @@ class TimeStepper:
     ``MultiPointConstraint.create_periodic_constraint_geometrical``; ``pin_point`` is a
     point where the multiplier mu (defined up to a constant when no boundary is open) is
     set to zero; ``boundary`` a :class:`porodolfinx.boundary.BoundarySetup` of conditions
-    on tagged facets; ``material`` and ``muscle`` are passed to the model.
+    on tagged facets; ``material`` and ``muscle`` are passed to the model; ``forcing``
+    (e.g. :class:`porodolfinx.manufactured.ManufacturedForcing`) adds sources
+    (``residual(model, tests)``) and boundary values (``boundary_conditions(V, W, doubly)``),
+    refreshed by ``update(t_old, t_new)`` before every step.
     """
 
     def __init__(self, cfg: Config, msh, periodic=(), pin_point=None, boundary=None, material=None,
-                 muscle=None):
+                 muscle=None, forcing=None):
         self.cfg = cfg
+        self.forcing = forcing
         self.msh = msh
         self.comm = msh.comm
         self.boundary = boundary
@@ -104,6 +113,8 @@ class TimeStepper:
             outflow = ufl.Measure("ds", domain=msh, subdomain_data=boundary.facet_tags)(boundary.open_tags)
         self.model = PorousModel(cfg, msh, self.dt, material=material, muscle=muscle, outflow=outflow)
         residual = self.model.residual(self.w, self.w_old)
+        if forcing is not None:
+            residual -= forcing.residual(self.model, ufl.TestFunctions(V))
         self.F = fem.form(residual)
         self.J = fem.form(ufl.derivative(residual, self.w, ufl.TrialFunction(V)))
         self._compile_diagnostics()
@@ -112,21 +123,31 @@ class TimeStepper:
         self.A = dolfinx_mpc.assemble_matrix(self.J, self.mpc, bcs=self.bcs)
         self.b = dolfinx_mpc.assemble_vector(self.F, self.mpc)
         self.dx_vec = self.b.copy()
+        self.block = None
+        if cfg.solver.linear_solver == "block":
+            self.block = BlockPreconditioner(self)
+            self.block.create_matrices(lambda form: dolfinx_mpc.assemble_matrix(form, self.mpc, bcs=self.bcs))
+            self.block.assemble(self._assemble_matrix)
         self.ksp = PETSc.KSP().create(self.comm)
-        self.ksp.setOptionsPrefix(cfg.solver.prefix + "newton_")
+        prefix = cfg.solver.prefix + "newton_"
+        self.ksp.setOptionsPrefix(prefix)
         options = PETSc.Options()
-        defaults = {cfg.solver.prefix + "newton_" + key: value for key, value in petsc_options(cfg).items()}
+        defaults = {prefix + key: value for key, value in petsc_options(cfg).items()}
         for key, value in defaults.items():
             if not options.hasName(key):  # options given on the command line win
                 options.setValue(key, value)
             else:
                 defaults[key] = None
-        self.ksp.setOperators(self.A)
+        self.ksp.setOperators(self.A, self.block.P if self.block else self.A)
         self.ksp.setFromOptions()
+        pc = self.ksp.getPC()
+        if self.block is not None and pc.getType() == "fieldsplit":
+            self.block.configure(pc, prefix, lambda key: options.hasName(key) and defaults.get(key, 0) is None)
+            self.ksp.setUp()
+            self.ksp.setUpOnBlocks()  # the sub-solvers read their options now, while ours are set
         for key, value in defaults.items():  # leave no options of ours in the global database
             if value is not None:
                 options.delValue(key)
-        pc = self.ksp.getPC()
         if pc.getType() == "lu" and pc.getFactorSolverType() == "mumps":
             # MUMPS reads its options at the first factorisation, after ours are gone: set them on
             # the factor. ICNTL(14), the workspace margin in percent: the saddle point's delayed
@@ -137,6 +158,8 @@ class TimeStepper:
         self.step_index = 0
         self._factorised = False
         self.jacobian_updates = 0
+        self.linear_iterations: list[int] = []  # Krylov iterations of every linear solve
+        self.seconds = {"assembly": 0.0, "linear": 0.0}  # wall time in Jacobian assembly and linear solves
 
     def _dirichlet(self, space, pin_point, doubly: bool) -> list:
         """The multiplier pin (if any) and the boundary conditions, on ``space``."""
@@ -157,6 +180,8 @@ class TimeStepper:
             from .boundary import dirichlet_conditions
 
             bcs += dirichlet_conditions(space, self.msh, self.boundary, doubly, W=self.W)
+        if self.forcing is not None:
+            bcs += self.forcing.boundary_conditions(space, self.W, doubly)
         return bcs
 
     def _scalar_subspaces(self):
@@ -289,6 +314,8 @@ class TimeStepper:
         self.w_old.x.array[:] = self.w.x.array
         t_new = self.t + float(self.dt.value)
         self.model.muscle.update(0.5 * (self.t + t_new))
+        if self.forcing is not None:
+            self.forcing.update(self.t, t_new)
         try:
             report = self._newton()
             self.check_state()
@@ -320,15 +347,29 @@ class TimeStepper:
             if it == cfg.max_iterations:
                 break
             if refresh or not cfg.reuse_jacobian:
-                self.A.zeroEntries()
-                dolfinx_mpc.assemble_matrix(self.J, self.mpc, bcs=self.bcs, A=self.A)
+                start = time.perf_counter()
+                self._assemble_matrix(self.J, self.A)
+                if self.block is not None:
+                    self.block.assemble(self._assemble_matrix)
+                self.seconds["assembly"] += time.perf_counter() - start
                 self._factorised, refresh = True, False
                 self.jacobian_updates += 1
-            self.ksp.solve(self.b, self.dx_vec)
+            start = time.perf_counter()
+            try:
+                self.ksp.solve(self.b, self.dx_vec)
+                if self.block is not None:
+                    self.block.check_splits()
+            except (PETSc.Error, InnerSolveError) as error:  # a failure inside a preconditioner
+                raise SolverError(f"Newton: linear solve failed at iteration {it}: "
+                                  + (self.block.failure if self.block and self.block.failure else str(error))) from None
+            self.seconds["linear"] += time.perf_counter() - start
             reason = self.ksp.getConvergedReason()
             if reason < 0:
-                raise SolverError(f"Newton: linear solve failed at iteration {it} (KSP reason {reason})")
+                raise SolverError(f"Newton: linear solve failed at iteration {it}: KSP reason {reason_name(reason)} "
+                                  f"after {self.ksp.getIterationNumber()} iterations (residual "
+                                  f"{self.ksp.getResidualNorm():.3e}, rtol {self.ksp.getTolerances()[0]:.1e})")
             linear_its += self.ksp.getIterationNumber()
+            self.linear_iterations.append(self.ksp.getIterationNumber())
             self.dx_vec.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
             self.mpc.backsubstitution(self.dx_vec)
             self.w.vector.axpy(-1.0, self.dx_vec)
@@ -337,6 +378,10 @@ class TimeStepper:
                 return NewtonReport(it + 1, self._assemble_residual(), linear_its)
         raise SolverError(f"Newton did not converge in {cfg.max_iterations} iterations: residual norms "
                           + ", ".join(f"{r:.2e}" for r in history[-4:]) + f" (atol {cfg.atol})")
+
+    def _assemble_matrix(self, form, matrix) -> None:
+        matrix.zeroEntries()
+        dolfinx_mpc.assemble_matrix(form, self.mpc, bcs=self.bcs, A=matrix)
 
     def _assemble_residual(self) -> float:
         with self.b.localForm() as local:

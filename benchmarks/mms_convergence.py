@@ -1,0 +1,133 @@
+"""Manufactured-solution convergence of both models in 2D and 3D (porodolfinx.manufactured).
+
+Space: the exact fields with omega = 1 over 4 steps of dt = 0.0025 (time error below
+the spatial one), L2 errors at the end on three mesh levels, solved with the block
+preconditioner; at the coarsest level also with MUMPS, and the largest difference
+between the two final states is recorded. Time: omega = 8 to t = 0.16 with dt = 0.04
+... 0.005 on one mesh; the orders come from the differences of successive final
+states (the spatial error cancels) and are given next to the errors against the exact
+fields. K = 1, g0 = 0.5, alpha = 1, shear = 0.5, muscle patch S0 = 0.2, W = 0.3.
+
+    /usr/bin/python3 benchmarks/mms_convergence.py [--quick] [--output FILE.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import platform
+import sys
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO))
+
+from mpi4py import MPI  # noqa: E402
+
+from porodolfinx.config import Config, config_from_dict  # noqa: E402
+from porodolfinx.io import write_text  # noqa: E402
+from porodolfinx.manufactured import FIELD_NAMES, ManufacturedSolution, difference_norms, run_manufactured  # noqa: E402
+
+KINDS = ("doubly_incompressible", "compressible_matrix")
+
+
+def config(kind: str, dim: int, dt: float, steps: int, solver: str) -> Config:
+    return config_from_dict({
+        "model": {"kind": kind, "K": 1.0, "g0": 0.5, "alpha": 1.0, "shear": 0.5},
+        "muscle": {"kind": "patch", "S0": 0.2, "W": 0.3, "T": 1.0},
+        "domain": {"dim": dim}, "time": {"t_end": dt * steps, "dt": dt}, "output": {"interval": dt * steps},
+        "solver": {"linear_solver": solver, "atol": 1e-11, "rtol": 1e-11}}, Config)
+
+
+def orders(values: list[float], ratios: list[float]) -> list[float]:
+    return [math.log(a / b) / math.log(r) for a, b, r in zip(values, values[1:], ratios)]
+
+
+def space_study(kind, dim, levels, comm):
+    solution = ManufacturedSolution(omega=1.0)
+    runs = []
+    for n in levels:
+        start = time.perf_counter()
+        run = run_manufactured(config(kind, dim, 0.0025, 4, "block"), n, 4, solution, comm)
+        runs.append(run)
+        if comm.rank == 0:
+            print(f"{kind} {dim}D h: {n} cells, {run.unknowns} unknowns, "
+                  + ", ".join(f"{k} {v:.2e}" for k, v in run.errors.items())
+                  + f", Krylov {sum(run.linear_iterations) / len(run.linear_iterations):.1f}, "
+                  f"{time.perf_counter() - start:.0f} s", flush=True)
+    direct = run_manufactured(config(kind, dim, 0.0025, 4, "mumps"), levels[0], 4, solution, comm)
+    difference = difference_norms(runs[0], direct, comm)
+    scale = {name: comm.allreduce(float(abs(direct.fields[name]).max(initial=0.0)), op=MPI.MAX) for name in FIELD_NAMES}
+    ratios = [b / a for a, b in zip(levels, levels[1:])]
+    return dict(kind=kind, dim=dim, study="h", levels=levels, unknowns=[r.unknowns for r in runs],
+                errors={f: [r.errors[f] for r in runs] for f in FIELD_NAMES},
+                orders={f: orders([r.errors[f] for r in runs], ratios) for f in FIELD_NAMES},
+                krylov_mean=[sum(r.linear_iterations) / len(r.linear_iterations) for r in runs],
+                block_vs_mumps_relative={f: difference[f] / max(scale[f], 1e-300) for f in FIELD_NAMES})
+
+
+def time_study(kind, dim, cells, steps_list, comm):
+    solution = ManufacturedSolution(omega=8.0)
+    t_end = 0.16
+    runs = []
+    for steps in steps_list:
+        runs.append(run_manufactured(config(kind, dim, t_end / steps, steps, "block"), cells, steps, solution, comm))
+        if comm.rank == 0:
+            print(f"{kind} {dim}D dt: {t_end / steps:g}, " + ", ".join(f"{k} {v:.2e}" for k, v in runs[-1].errors.items()),
+                  flush=True)
+    differences = [difference_norms(a, b, comm) for a, b in zip(runs, runs[1:])]
+    return dict(kind=kind, dim=dim, study="dt", cells=cells, dt=[t_end / s for s in steps_list],
+                errors={f: [r.errors[f] for r in runs] for f in FIELD_NAMES},
+                differences={f: [d[f] for d in differences] for f in FIELD_NAMES},
+                orders={f: orders([d[f] for d in differences], [2.0] * (len(differences) - 1)) for f in FIELD_NAMES})
+
+
+def markdown(results, machine, command):
+    lines = [f"Machine: {machine}. Command: `{command}`.",
+             "Design orders (P2/P1 Taylor-Hood, implicit midpoint): labels 3, velocities 2 (no viscosity in either "
+             "phase: no elliptic gain for the velocities), mu 2, time 2.", ""]
+    for r in results:
+        if r["study"] == "h":
+            lines += [f"### {r['kind']}, {r['dim']}D, mesh levels {r['levels']} ({r['unknowns']} unknowns)", "",
+                      "| field | L2 errors | observed orders | block vs MUMPS (max rel. difference) |", "|---|---|---|---|"]
+            for f in FIELD_NAMES:
+                lines.append(f"| {f} | " + ", ".join(f"{e:.2e}" for e in r["errors"][f]) + " | "
+                             + ", ".join(f"{o:.2f}" for o in r["orders"][f]) + f" | {r['block_vs_mumps_relative'][f]:.1e} |")
+            lines += ["", "Krylov iterations per Newton step (mean): " + ", ".join(f"{k:.1f}" for k in r["krylov_mean"]), ""]
+        else:
+            lines += [f"### {r['kind']}, {r['dim']}D, {r['cells']} cells, dt = {r['dt']}", "",
+                      "| field | L2 errors vs exact | successive differences | observed orders |", "|---|---|---|---|"]
+            for f in FIELD_NAMES:
+                lines.append(f"| {f} | " + ", ".join(f"{e:.2e}" for e in r["errors"][f]) + " | "
+                             + ", ".join(f"{d:.2e}" for d in r["differences"][f]) + " | "
+                             + ", ".join(f"{o:.2f}" for o in r["orders"][f]) + " |")
+            lines.append("")
+    return "\n".join(lines) + "\n"
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--quick", action="store_true")
+    parser.add_argument("--output", type=Path, default=REPO / "benchmarks" / "results" / "mms_convergence.json")
+    args = parser.parse_args()
+    comm = MPI.COMM_WORLD
+    levels = {2: [4, 8, 16], 3: [2, 3, 4]} if args.quick else {2: [16, 32, 64], 3: [3, 6, 9]}
+    time_cells = {2: 8, 3: 3} if args.quick else {2: 16, 3: 4}
+    steps = [4, 8, 16] if args.quick else [4, 8, 16, 32]
+    results = []
+    for kind in KINDS:
+        for dim in (2, 3):
+            results.append(space_study(kind, dim, levels[dim], comm))
+            results.append(time_study(kind, dim, time_cells[dim], steps, comm))
+            if comm.rank == 0:
+                write_text(args.output, json.dumps(results, indent=1) + "\n")
+    machine = f"{platform.node()} ({platform.machine()}), {comm.size} rank(s)"
+    command = "/usr/bin/python3 benchmarks/mms_convergence.py" + (" --quick" if args.quick else "")
+    if comm.rank == 0:
+        write_text(args.output.with_suffix(".md"), markdown(results, machine, command))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,233 @@
+"""Block preconditioner against MUMPS: Krylov counts, time and memory over h, dt, K and g0.
+
+The doubly incompressible model on the periodic unit square / cube
+[-1/2, 1/2] x [0, 1]^(d-1) (structured simplices, mu pinned at one interior vertex),
+driven by the muscle patch (S0 = 0.3 elastic moduli along x, width 0.25, decaying over
+one time unit), from rest, two implicit-midpoint steps with full Newton (stopped at
+residual 1e-8), every Krylov solve to relative tolerance 1e-8. Times
+are in units of the elastic wave time L sqrt(rho/alpha) = 1. Every case runs in its own
+process (``mpirun -n RANKS``), so that the peak resident memory is that case's own.
+
+    /usr/bin/python3 benchmarks/preconditioner.py [--quick] [--output FILE.json]
+
+writes a list of records (one per run) to FILE.json and a summary table next to it
+(FILE.md). The full study takes about 45 minutes on 2 cores; --quick (small 2D and 3D
+sweeps) about 5.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+import math
+import os
+import platform
+import resource
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO))  # runs from a checkout with the system interpreter
+BASE = dict(dt=1e-2, K=1.0, g0=0.5)
+MUSCLE = {"kind": "patch", "S0": 0.3, "W": 0.25, "T": 1.0}
+
+
+def run_case(spec: dict) -> dict:
+    """One run in this process: the record (rank 0) or None."""
+    from mpi4py import MPI
+    from petsc4py import PETSc
+
+    from porodolfinx.config import Config, config_from_dict
+    from porodolfinx.interval import interval_stepper
+    from porodolfinx.timestepping import SolverError
+
+    comm = MPI.COMM_WORLD
+    dt, steps = spec["dt"], spec["steps"]
+    cfg = config_from_dict({
+        "model": {"kind": "doubly_incompressible", "K": spec["K"], "g0": spec["g0"]},
+        "muscle": MUSCLE,
+        "domain": {"dim": spec["dim"], "L": 0.5, "cells": spec["level"], "cross_cells": spec["level"], "width": 1.0},
+        "time": {"t_end": steps * dt, "dt": dt}, "output": {"interval": steps * dt},
+        "solver": {"linear_solver": spec["solver"], "atol": 1e-8, "rtol": 1e-10, "max_iterations": 12}}, Config)
+    # every Krylov solve to 1e-8 relative, without the default floor at 1% of the Newton tolerance
+    PETSc.Options().setValue(cfg.solver.prefix + "newton_ksp_atol", 0.0)
+    start = time.perf_counter()
+    stepper = interval_stepper(cfg, comm)
+    setup = time.perf_counter() - start
+    newton, failure = 0, ""
+    start = time.perf_counter()
+    try:
+        for _ in range(steps):
+            newton += stepper.step().iterations
+    except SolverError as error:
+        failure = str(error)
+    wall = time.perf_counter() - start
+    its = stepper.linear_iterations
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    record = dict(spec, unknowns=stepper.W.dofmap.index_map.size_global, ranks=comm.size,
+                  newton_steps=newton, krylov_its_mean=sum(its) / max(len(its), 1), krylov_its_max=max(its, default=0),
+                  setup_s=comm.allreduce(setup, op=MPI.MAX), solve_s_per_step=comm.allreduce(wall, op=MPI.MAX) / steps,
+                  linear_s_per_step=comm.allreduce(stepper.seconds["linear"], op=MPI.MAX) / steps,
+                  assembly_s_per_step=comm.allreduce(stepper.seconds["assembly"], op=MPI.MAX) / steps,
+                  peak_rss_mb=comm.allreduce(rss, op=MPI.SUM), peak_rss_mb_per_rank=comm.allreduce(rss, op=MPI.MAX),
+                  failure=failure)
+    return record if comm.rank == 0 else None
+
+
+def launch(spec: dict, timeout: float) -> dict:
+    """``spec`` in a fresh process on ``spec['ranks']`` ranks."""
+    env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
+               PYTHONPATH=str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    command = ["mpirun", "-n", str(spec["ranks"]), sys.executable, __file__, "--case", json.dumps(spec)]
+    try:
+        done = subprocess.run(command, capture_output=True, text=True, timeout=timeout, env=env)
+    except subprocess.TimeoutExpired:
+        return dict(spec, failure=f"timed out after {timeout:.0f} s")
+    for line in done.stdout.splitlines():
+        if line.startswith("RECORD "):
+            return json.loads(line[len("RECORD "):])
+    lines = (done.stderr + done.stdout).strip().splitlines()
+    errors = [line for line in lines if "Error" in line] or lines[-1:] or [f"exit status {done.returncode}"]
+    return dict(spec, failure=errors[-1][:300])
+
+
+def study(quick: bool) -> list[dict]:
+    """The cases: a mesh sweep per dimension (both solvers, 1 and 2 ranks) and dt, K and g0
+    sweeps at one level."""
+    if quick:
+        levels = {2: [8, 16], 3: [3, 4]}
+        sweep_level = {2: 8, 3: 3}
+        values = dict(dt=[1e-3, 1e-1], K=[1e-2, 1e2], g0=[0.2, 0.9])
+        mumps_levels = {2: levels[2], 3: [3]}
+    else:
+        levels = {2: [16, 32, 64], 3: [6, 10, 15]}
+        sweep_level = {2: 16, 3: 4}
+        values = dict(dt=[1e-4, 1e-3, 1e-2, 1e-1], K=[1e-2, 1.0, 1e2], g0=[0.2, 0.5, 0.9])
+        # MUMPS on this 3D saddle point takes 27 s per step at 9k unknowns already (quick run):
+        # the 10-cell cube (97k) is tried on 2 ranks with a time limit, the 15-cell one not
+        mumps_levels = {2: levels[2], 3: [6, 10]}
+    steps = 2
+    cases = []
+    for dim, ranks, solver in itertools.product((2, 3), (1, 2), ("block", "mumps")):
+        for level in levels[dim] if solver == "block" else mumps_levels[dim]:
+            if not quick and dim == 3 and ranks == 1 and level >= 10 and (solver == "mumps" or level == 15):
+                continue  # the 1-to-2 rank speed-up is measured at the 2D 64 and 3D 10 levels
+            cases.append(dict(BASE, dim=dim, level=level, solver=solver, ranks=ranks, steps=steps, sweep="h"))
+    for dim in (2, 3):
+        for name, options in values.items():
+            for value in options:
+                for solver in ("block", "mumps") if dim == 2 else ("block",):
+                    spec = dict(BASE, dim=dim, level=sweep_level[dim], solver=solver, ranks=2, steps=steps,
+                                sweep=name)
+                    spec[name] = value
+                    cases.append(spec)
+    return cases
+
+
+def _growth(values):
+    return [b / a for a, b in zip(values, values[1:])]
+
+
+def summary(records: list[dict], machine: str, command: str) -> str:
+    ok = [r for r in records if not r.get("failure")]
+    lines = [f"Machine: {machine}. Command: `{command}`.", "",
+             "| dim | level | unknowns | dt | K | g0 | solver | ranks | Newton | Krylov mean | Krylov max "
+             "| setup s | step s | linear s/step | assembly s/step | peak RSS MB | failure |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in records:
+        lines.append(f"| {r['dim']} | {r['level']} | {r.get('unknowns', '')} | {r['dt']:g} | {r['K']:g} | {r['g0']:g} "
+                     f"| {r['solver']} | {r['ranks']} | {r.get('newton_steps', '')} | {r.get('krylov_its_mean', 0):.1f} "
+                     f"| {r.get('krylov_its_max', '')} | {r.get('setup_s', 0):.1f} | {r.get('solve_s_per_step', 0):.2f} "
+                     f"| {r.get('linear_s_per_step', 0):.2f} | {r.get('assembly_s_per_step', 0):.2f} "
+                     f"| {r.get('peak_rss_mb', 0):.0f} | {r.get('failure', '')[:80]} |")
+    lines += ["", "Targets (block solver):", ""]
+    block = [r for r in ok if r["solver"] == "block"]
+    if block:
+        lines.append(f"- mean Krylov iterations per Newton step, worst case: "
+                     f"{max(r['krylov_its_mean'] for r in block):.1f} (target <= 30)")
+    for dim in (2, 3):
+        for ranks in (1, 2):
+            h = sorted((r for r in block if r["dim"] == dim and r["ranks"] == ranks and r["sweep"] == "h"),
+                       key=lambda r: r["unknowns"])
+            if len(h) >= 2:
+                its = [r["krylov_its_mean"] for r in h]
+                per_unknown = [r["linear_s_per_step"] / r["unknowns"] for r in h]
+                lines.append(f"- {dim}D, {ranks} rank(s), refinement: Krylov growth "
+                             + ", ".join(f"{g:.2f}x" for g in _growth(its)) + " (target <= 1.2x); linear time per "
+                             "unknown growth " + ", ".join(f"{g:.2f}x" for g in _growth(per_unknown))
+                             + " (target <= 1.3x)")
+        for name in ("dt", "K", "g0"):
+            sweep = [r for r in block if r["dim"] == dim and r["sweep"] == name]
+            if sweep:
+                its = [r["krylov_its_mean"] for r in sweep]
+                lines.append(f"- {dim}D {name} sweep: Krylov mean {min(its):.1f} to {max(its):.1f}, spread "
+                             f"{max(its) / min(its):.2f}x (target <= 2x)")
+    for dim in (2, 3):
+        largest = [r for r in ok if r["dim"] == dim and r["sweep"] == "h"]
+        if largest:
+            top = max(r["unknowns"] for r in largest)
+            pair = {(r["solver"], r["ranks"]): r for r in largest if r["unknowns"] == top}
+            for ranks in (1, 2):
+                if ("block", ranks) in pair and ("mumps", ranks) in pair:
+                    b, m = pair[("block", ranks)], pair[("mumps", ranks)]
+                    lines.append(f"- {dim}D largest case ({top} unknowns, {ranks} ranks): MUMPS / block linear time "
+                                 f"{m['linear_s_per_step'] / b['linear_s_per_step']:.2f}x, whole step "
+                                 f"{m['solve_s_per_step'] / b['solve_s_per_step']:.2f}x (target >= 2x)")
+    for dim in (2, 3):
+        for solver in ("block", "mumps"):
+            one = {r["unknowns"]: r for r in ok if r["dim"] == dim and r["solver"] == solver and r["ranks"] == 1
+                   and r["sweep"] == "h"}
+            two = {r["unknowns"]: r for r in ok if r["dim"] == dim and r["solver"] == solver and r["ranks"] == 2
+                   and r["sweep"] == "h"}
+            for n in sorted(set(one) & set(two)):
+                if n >= 100_000 or n == max(set(one) & set(two)):
+                    lines.append(f"- {dim}D {solver}, {n} unknowns: speed-up 1 -> 2 ranks, linear "
+                                 f"{one[n]['linear_s_per_step'] / two[n]['linear_s_per_step']:.2f}, whole step "
+                                 f"{one[n]['solve_s_per_step'] / two[n]['solve_s_per_step']:.2f} (target >= 1.7 "
+                                 "at >= 100k unknowns)")
+    failed = [r for r in records if r.get("failure")]
+    if failed:
+        lines += ["", "Runs that did not finish:", ""]
+        lines += [f"- {r['dim']}D level {r['level']} {r['solver']} on {r['ranks']} ranks: {r['failure']}" for r in failed]
+    return "\n".join(lines) + "\n"
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--quick", action="store_true", help="small 2D and 3D sweeps (a few minutes)")
+    parser.add_argument("--output", type=Path, default=REPO / "benchmarks" / "results" / "preconditioner.json")
+    parser.add_argument("--timeout", type=float, default=3600.0, help="seconds per run before it counts as failed")
+    parser.add_argument("--case", help=argparse.SUPPRESS)  # internal: run one case in this process
+    args = parser.parse_args()
+    if args.case:
+        record = run_case(json.loads(args.case))
+        if record is not None:
+            print("RECORD " + json.dumps(record), flush=True)
+        return
+    from porodolfinx.io import write_text
+
+    cases = study(args.quick)
+    records = []
+    start = time.perf_counter()
+    for i, spec in enumerate(cases, 1):
+        limit = 600.0 if spec["solver"] == "mumps" and spec["dim"] == 3 and spec["level"] >= 10 else args.timeout
+        record = launch(spec, limit)
+        records.append(record)
+        status = record.get("failure") or (f"{record['unknowns']} unknowns, Krylov {record['krylov_its_mean']:.1f} "
+                                           f"mean, {record['linear_s_per_step']:.2f} s linear per step")
+        print(f"[{i}/{len(cases)}, {time.perf_counter() - start:.0f} s] {spec['dim']}D level {spec['level']} "
+              f"{spec['solver']} ranks {spec['ranks']} dt {spec['dt']:g} K {spec['K']:g} g0 {spec['g0']:g}: {status}",
+              flush=True)
+        write_text(args.output, json.dumps(records, indent=1) + "\n")  # kept up to date: nothing lost on a stop
+    machine = f"{platform.node()} ({platform.machine()}, {os.cpu_count()} cores)"
+    command = "/usr/bin/python3 benchmarks/preconditioner.py" + (" --quick" if args.quick else "")
+    write_text(args.output.with_suffix(".md"), summary(records, machine, command))
+    if any(math.isnan(r.get("krylov_its_mean", 0.0)) for r in records):
+        sys.exit(1)
+
+
+if __name__ == "__main__":
+    main()

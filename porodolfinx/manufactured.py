@@ -1,0 +1,207 @@
+"""Manufactured solutions of both models: verification of the FEniCSx discretisation.
+
+Smooth exact fields on the box [-1/2, 1/2] x [0, 1]^(d-1) (any dimension),
+
+    xi = A s(t) a(x),  phi = A s(t) b(x),  u_s = U c(t) e(x),  u_f = U c(t) f(x),
+    lam = P c(t) m(x),  s = 1 + sin(omega t),  c = cos(omega t),
+
+with trigonometric a, b, e, f, m that do not vanish on the boundary. The source of every
+equation is the continuous residual of the exact fields, in the same weak form as the
+time step (:meth:`porodolfinx.forms.PorousModel.weak_form`): the momenta's time
+derivatives exactly, every other term at the step midpoint, the constraint at the end
+of the step, the multiplier at the midpoint. Every field is held at its exact value on
+the boundary (the compressible model's projected pressure is algebraic and is left
+free). With A = 0.08 the label gradient reaches 0.5, so det grad X varies by +-40%:
+every nonlinear term matters. The muscle stress (`[muscle]`, e.g. the patch) is part
+of the residual and so of the source.
+
+Design orders (Taylor-Hood P2/P1, implicit midpoint): L2 errors O(h^3) for the labels
+and velocities, O(h^2) for mu, O(dt^2) in time.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import ufl
+from dolfinx import fem, mesh
+from mpi4py import MPI
+from petsc4py import PETSc
+
+from .config import Config
+from .forms import Fields, Rates
+from .kinematics import identity
+from .materials import UniformMaterial
+
+FIELD_NAMES = ("xi", "phi", "u_f", "u_s", "lam")
+
+
+@dataclasses.dataclass(frozen=True)
+class ManufacturedSolution:
+    """Amplitudes of the exact fields: labels A (box lengths), velocities U, multiplier P;
+    angular frequency omega (per unit time)."""
+
+    amplitude: float = 0.08
+    speed: float = 0.5
+    multiplier: float = 0.3
+    omega: float = 2.0
+
+    def _shapes(self, x):
+        d = len(x)
+        nxt = [x[(i + 1) % d] for i in range(d)]
+        pi = math.pi
+        a = ufl.as_vector([ufl.sin(pi * x[i] + 1.0) * ufl.cos(pi * nxt[i]) for i in range(d)])
+        b = ufl.as_vector([-ufl.cos(pi * x[i]) * ufl.sin(pi * nxt[i] + 0.5) for i in range(d)])
+        e = ufl.as_vector([ufl.sin(pi * nxt[i]) + 0.5 * ufl.cos(pi * x[i]) for i in range(d)])
+        f = ufl.as_vector([ufl.cos(pi * nxt[i]) * ufl.sin(pi * x[i] + 0.3) for i in range(d)])
+        m = ufl.sin(pi * x[0] + 0.2) * ufl.cos(pi * x[1 % d])
+        return a, b, e, f, m
+
+    def fields(self, x, t) -> Fields:
+        """The exact fields at time ``t`` (a UFL scalar) and point ``x``."""
+        a, b, e, f, m = self._shapes(x)
+        s, c = 1 + ufl.sin(self.omega * t), ufl.cos(self.omega * t)
+        A, U = self.amplitude, self.speed
+        return Fields(xi=A * s * a, phi=A * s * b, u_f=U * c * f, u_s=U * c * e, lam=self.multiplier * c * m)
+
+    def rates(self, model, x, t) -> Rates:
+        """Exact time derivatives of the momenta and labels (uniform material)."""
+        if not isinstance(model.material, UniformMaterial):
+            raise TypeError("manufactured solutions are defined for a uniform material only")
+        a, b, e, f, m = self._shapes(x)
+        omega, A, U = self.omega, self.amplitude, self.speed
+        s_t = omega * ufl.cos(omega * t)
+        c_t = -omega * ufl.sin(omega * t)
+        exact = self.fields(x, t)
+        xi_t, phi_t = A * s_t * a, A * s_t * b
+        uf_t, us_t = U * c_t * f, U * c_t * e
+
+        def det_rate(displacement, displacement_t):
+            H = identity(x) + ufl.grad(displacement)
+            return ufl.det(H) * ufl.tr(ufl.inv(H) * ufl.grad(displacement_t))
+
+        cfg = model.cfg.model
+        g = model.porosity(exact)
+        if model.doubly:
+            g_t = -(1 - cfg.g0) * det_rate(exact.xi, xi_t)
+        else:
+            g_t = cfg.g0 * det_rate(exact.phi, phi_t)
+        rho_s = model.solid_density(exact)
+        rho_s_t = cfg.rho_s0 * det_rate(exact.xi, xi_t)
+        return Rates(fluid_momentum=model.rho_f * (g_t * exact.u_f + g * uf_t),
+                     solid_momentum=rho_s_t * exact.u_s + rho_s * us_t, xi=xi_t, phi=phi_t)
+
+
+class ManufacturedForcing:
+    """Sources and boundary values of a :class:`ManufacturedSolution` for a
+    :class:`porodolfinx.timestepping.TimeStepper` (its ``forcing``)."""
+
+    def __init__(self, solution: ManufacturedSolution, msh):
+        self.solution = solution
+        self.msh = msh
+        self.x = ufl.SpatialCoordinate(msh)
+        self.t_mid = fem.Constant(msh, PETSc.ScalarType(0.0))
+        self.t_new = fem.Constant(msh, PETSc.ScalarType(0.0))
+        self._boundary_values = []  # (function, expression) refreshed by update()
+
+    def residual(self, model, tests):
+        """The source: the weak form of the exact fields over the step."""
+        mid = self.solution.fields(self.x, self.t_mid)
+        end = self.solution.fields(self.x, self.t_new)
+        rates = self.solution.rates(model, self.x, self.t_mid)
+        return model.weak_form(rates, mid, end, mid.lam, tests)
+
+    def boundary_conditions(self, space, W, doubly: bool) -> list:
+        """Exact values on the whole boundary for every field (but the compressible model's p)."""
+        msh = self.msh
+        tdim = msh.topology.dim
+        msh.topology.create_connectivity(tdim - 1, tdim)
+        facets = mesh.exterior_facet_indices(msh.topology)
+        end = self.solution.fields(self.x, self.t_new).values()
+        mid = self.solution.fields(self.x, self.t_mid)
+        bcs = []
+        for i in range(len(FIELD_NAMES) if doubly else len(FIELD_NAMES) - 1):
+            collapsed, _ = W.sub(i).collapse()
+            value = fem.Function(collapsed)
+            exact = mid.lam if i == 4 else end[i]
+            expression = fem.Expression(exact, collapsed.element.interpolation_points())
+            value.interpolate(expression)
+            self._boundary_values.append((value, expression))
+            dofs = fem.locate_dofs_topological((W.sub(i), collapsed), tdim - 1, facets)
+            bcs.append(fem.dirichletbc(value, dofs, space.sub(i)))
+        return bcs
+
+    def update(self, t_old: float, t_new: float) -> None:
+        self.t_mid.value = 0.5 * (t_old + t_new)
+        self.t_new.value = t_new
+        for value, expression in self._boundary_values:
+            value.interpolate(expression)
+
+
+def box_mesh(dim: int, cells: int, comm: MPI.Comm):
+    """[-1/2, 1/2] x [0, 1]^(d-1) with ``cells`` simplices per side (an interval in 1D)."""
+    lower, upper = [-0.5] + [0.0] * (dim - 1), [0.5] + [1.0] * (dim - 1)
+    if dim == 1:
+        return mesh.create_interval(comm, cells, [-0.5, 0.5])
+    if dim == 2:
+        return mesh.create_rectangle(comm, [np.array(lower), np.array(upper)], [cells] * 2, mesh.CellType.triangle)
+    return mesh.create_box(comm, [np.array(lower), np.array(upper)], [cells] * 3, mesh.CellType.tetrahedron)
+
+
+@dataclasses.dataclass
+class ManufacturedRun:
+    """L2 errors at the end time (mu against its midpoint value) and solver counts."""
+
+    cells: int
+    dt: float
+    steps: int
+    unknowns: int
+    errors: dict[str, float]
+    newton_iterations: list[int]
+    linear_iterations: list[int]
+    fields: dict[str, np.ndarray]  # owned dofs of each field at the end, for comparisons between runs
+
+
+def run_manufactured(cfg: Config, cells: int, steps: int, solution: ManufacturedSolution | None = None,
+                     comm: MPI.Comm = MPI.COMM_WORLD) -> ManufacturedRun:
+    """``steps`` steps of ``cfg.time.dt`` from the exact state at t = 0, on :func:`box_mesh`."""
+    from .timestepping import TimeStepper
+
+    solution = solution or ManufacturedSolution()
+    msh = box_mesh(cfg.domain.dim, cells, comm)
+    forcing = ManufacturedForcing(solution, msh)
+    stepper = TimeStepper(cfg, msh, forcing=forcing)
+    x = ufl.SpatialCoordinate(msh)
+    initial = solution.fields(x, fem.Constant(msh, PETSc.ScalarType(0.0))).values()
+    for i, exact in enumerate(initial):
+        collapsed, dofs = stepper.collapsed[i]
+        value = fem.Function(collapsed)
+        value.interpolate(fem.Expression(exact, collapsed.element.interpolation_points()))
+        stepper.w.x.array[np.asarray(dofs)] = value.x.array
+    stepper.w.x.scatter_forward()
+    newton = []
+    for _ in range(steps):
+        newton.append(stepper.step().iterations)
+    t_end = stepper.t
+    exact_end = solution.fields(x, fem.Constant(msh, PETSc.ScalarType(t_end)))
+    exact_mid = solution.fields(x, fem.Constant(msh, PETSc.ScalarType(t_end - 0.5 * cfg.time.dt)))
+    computed = Fields.of(stepper.w)
+    dx = ufl.dx(domain=msh, metadata={"quadrature_degree": 4 * cfg.fem.degree + 2})
+    errors = {}
+    for name, h, e in zip(FIELD_NAMES, computed.values(), exact_end.values()):
+        if name == "lam":
+            e = exact_mid.lam
+        errors[name] = math.sqrt(stepper.integral(fem.form(ufl.inner(h - e, h - e) * dx)))
+    fields = {name: np.concatenate([stepper.owned_values(i, c) for c in range(max(1, stepper.collapsed[i][0].dofmap.index_map_bs))])
+              for i, name in enumerate(FIELD_NAMES)}
+    return ManufacturedRun(cells=cells, dt=cfg.time.dt, steps=steps, unknowns=stepper.W.dofmap.index_map.size_global,
+                           errors=errors, newton_iterations=newton, linear_iterations=list(stepper.linear_iterations),
+                           fields=fields)
+
+
+def difference_norms(a: ManufacturedRun, b: ManufacturedRun, comm: MPI.Comm) -> dict[str, float]:
+    """Global max |a - b| per field (same mesh and ranks), for time-step orders and solver comparisons."""
+    return {name: comm.allreduce(float(np.abs(a.fields[name] - b.fields[name]).max(initial=0.0)), op=MPI.MAX)
+            for name in FIELD_NAMES}

@@ -1,0 +1,341 @@
+"""Block preconditioner of the Newton systems (DESIGN.md section 6), built on PCFIELDSPLIT.
+
+The Jacobian of one implicit-midpoint step has the fields labels L = (xi, phi),
+velocities U = (u_f, u_s) and the multiplier (mu, or the projected pressure p). The
+preconditioner is a block lower-triangular (``multiplicative``) field split on a
+preconditioning matrix P assembled from its own forms:
+
+* labels: the Jacobian's own label block (mass / dt plus transport);
+* velocities: the velocity block of the Jacobian with the labels eliminated through
+  their linearised update, delta xi = -(dt/2) grad X delta u_s and delta phi = -(dt/2)
+  grad Y delta u_f (`evolution_X`). This carries the elastic stiffness (dt/4) C, the
+  friction and the inertia, and is solved by algebraic multigrid;
+* mu (doubly incompressible): the Schur complement of the constraint
+  div(g u_f + (1-g) u_s) = 0 (`eq_incompress_constraint`). With the local velocity block
+  A = [[rho_f g/dt + K/2, -K/2], [-K/2, rho_s/dt + K/2 + e k^2]], e = (dt/4) M_L (M_L the
+  longitudinal modulus) and b = (g, 1-g), its symbol S(k) = k^2 b.A^-1.b is a ratio of
+  quadratics in k^2, whose partial fractions give
+
+      S^-1 = (c0 L)^-1 + (n0/B M + gamma/B L)^-1,
+
+  c0 = b.A0^-1.b (A0: A without elasticity; the paper's elliptic equation for mu), L the
+  Laplacian and M the mass matrix: a Poisson part plus a screened-Poisson correction of
+  Cahouet-Chabard type (B, gamma, n0 below). Each part is one AMG cycle;
+* compressible matrix: the projected pressure p is algebraic (a mass block), split after
+  the labels and before the velocities. The velocity block does not carry the
+  pore-pressure stiffness (dt^2 beta / h^2 relative to the inertia), so the counts of
+  this model grow under refinement at large dt (benchmarks/preconditioner.md).
+
+The velocity block is renumbered node by node (:class:`NodalVelocity`) so that hypre's
+BoomerAMG coarsens each of the 2d components separately (``num_functions``); the
+off-diagonal blocks of the triangular sweep are the Jacobian's own
+(``pc_fieldsplit_off_diag_use_amat``: P itself is block diagonal).
+
+With exact Schur complements P^-1 J would be unipotent (two GMRES iterations); with
+these approximations and exact block solves the doubly incompressible model takes 8-12,
+with one AMG cycle per block 18-23 (benchmarks/preconditioner.md).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse
+import ufl
+from dolfinx import fem
+from petsc4py import PETSc
+
+from .forms import Fields
+
+SPLITS_DOUBLY = ("labels", "velocity", "mu")
+SPLITS_COMPRESSIBLE = ("labels", "p", "velocity")
+FIELDS_OF_SPLIT = {"labels": (0, 1), "velocity": (2, 3), "mu": (4,), "p": (4,)}
+SCREENING_FLOOR = 1e-8  # 1 - c_inf/c0 >= this (at c_inf = c0 the screened part vanishes)
+
+
+def block_options(newton_atol: float) -> dict[str, str]:
+    """Tuned defaults of the block solver (keys relative to the Newton solver's prefix); the
+    Krylov solve stops at 1e-8 relative or at 1% of the Newton tolerance ``newton_atol``."""
+    # classical coarsening and interpolation: with HMIS, ext+i and aggressive coarsening the
+    # counts grew 14% per refinement in 2D, with these 9% (benchmarks/preconditioner.py)
+    amg = {"pc_type": "hypre", "pc_hypre_type": "boomeramg", "pc_hypre_boomeramg_strong_threshold": "0.5",
+           "pc_hypre_boomeramg_coarsen_type": "Falgout", "pc_hypre_boomeramg_interp_type": "classical",
+           "pc_hypre_boomeramg_agg_nl": "0"}
+    options = {"ksp_type": "fgmres", "ksp_rtol": "1e-8", "ksp_atol": f"{0.01 * newton_atol:g}", "ksp_max_it": "300",
+               "ksp_gmres_restart": "150", "pc_type": "fieldsplit", "pc_fieldsplit_type": "multiplicative",
+               "pc_fieldsplit_off_diag_use_amat": "true"}  # the true couplings in the triangular sweep
+    for split in ("labels", "p"):  # mass-like blocks: ILU(0) on overlapping subdomains (block
+        # Jacobi dropped the couplings across ranks: 16 instead of 12 iterations on 2 ranks)
+        options.update({f"fieldsplit_{split}_ksp_type": "preonly", f"fieldsplit_{split}_pc_type": "asm",
+                        f"fieldsplit_{split}_pc_asm_overlap": "1", f"fieldsplit_{split}_sub_pc_type": "ilu"})
+    options["fieldsplit_velocity_ksp_type"] = "preonly"
+    options["fieldsplit_velocity_nodal_ksp_type"] = "preonly"
+    options.update({f"fieldsplit_velocity_nodal_{key}": value for key, value in amg.items()})
+    options["fieldsplit_mu_ksp_type"] = "preonly"
+    for part in ("laplace", "screened"):
+        options[f"fieldsplit_mu_{part}_ksp_type"] = "preonly"
+        options.update({f"fieldsplit_mu_{part}_{key}": value for key, value in amg.items()})
+    return options
+
+
+def longitudinal_modulus(model_cfg, dim: int) -> float:
+    """Small-strain modulus of compression waves of the potential: alpha + 2 (d-1)/d shear
+    (units of the elastic modulus; 1D: alpha)."""
+    return model_cfg.alpha + 2.0 * (dim - 1) / dim * model_cfg.shear
+
+
+def _configured_ksp(prefix: str, comm) -> PETSc.KSP:
+    """A KSP under ``prefix`` that reads its options now (while the solver's defaults are set)."""
+    ksp = PETSc.KSP().create(comm)
+    ksp.setOptionsPrefix(prefix)
+    ksp.setFromOptions()
+    return ksp
+
+
+class InnerSolveError(RuntimeError):
+    """An inner solve of the block preconditioner failed (petsc4py passes it through KSPSolve)."""
+
+
+def reason_name(reason: int) -> str:
+    """A KSP converged reason as PETSc's name (e.g. DIVERGED_MAX_IT)."""
+    names = {value: key for key, value in vars(PETSc.KSP.ConvergedReason).items() if key.isupper()}
+    names[-11] = "DIVERGED_PC_FAILED"  # petsc4py 3.18 still calls it DIVERGED_PCSETUP_FAILED
+    return f"{names.get(reason, 'UNKNOWN')} ({reason})"
+
+
+def _check_inner(ksp: PETSc.KSP, owner) -> None:
+    """Record and raise the failure of an inner solve (PETSc turns the exception into an
+    error of the outer solve, which the Newton loop reports with ``owner.failure``)."""
+    reason = ksp.getConvergedReason()
+    if reason < 0:
+        owner.failure = (f"inner solve {ksp.getOptionsPrefix()} failed: KSP reason {reason_name(reason)} after "
+                         f"{ksp.getIterationNumber()} iterations")
+        raise InnerSolveError(owner.failure)
+
+
+class SchurSum:
+    """PCPYTHON context: y = -(P1^-1 + P2^-1) x, the Poisson and screened-Poisson parts of
+    the multiplier's Schur complement (negative definite: the minus sign)."""
+
+    def __init__(self, screened: PETSc.Mat, prefix: str, owner):
+        self.screened = screened
+        self.owner = owner  # the BlockPreconditioner, told of a failed inner solve
+        self.ksps = [_configured_ksp(prefix + name + "_", screened.getComm()) for name in ("laplace", "screened")]
+        self.work = screened.createVecLeft()
+
+    def setUp(self, pc):
+        _, laplace = pc.getOperators()
+        for ksp, matrix in zip(self.ksps, (laplace, self.screened)):
+            ksp.setOperators(matrix)
+            ksp.setUp()
+
+    def apply(self, pc, x, y):
+        first, second = self.ksps
+        first.solve(x, y)
+        second.solve(x, self.work)
+        for ksp in self.ksps:
+            _check_inner(ksp, self.owner)
+        y.axpy(1.0, self.work)
+        y.scale(-1.0)
+
+
+class NodalVelocity:
+    """PCPYTHON context for the velocity split: the split's rows renumbered node by node
+    (u_f and u_s components of one node adjacent, block size 2d), so that algebraic
+    multigrid sees the vector structure (hypre: one function per component)."""
+
+    def __init__(self, row_order: np.ndarray, column_map: np.ndarray, block_size: int, prefix: str, comm, owner):
+        self.owner = owner
+        self.row_order = row_order  # new local row i is the split's local row row_order[i]
+        self.column_map = column_map  # split's global column -> blocked global column
+        self.block_size = block_size
+        self.blocked = None
+        self.ksp = _configured_ksp(prefix, comm)
+
+    def setUp(self, pc):
+        _, P = pc.getOperators()
+        indptr, indices, values = P.getValuesCSR()
+        if self.blocked is None:
+            # the renumbered pattern once, carrying each entry's position (the pattern is fixed)
+            n, N = P.getLocalSize()[0], P.getSize()[0]
+            positions = np.arange(values.size, dtype=np.float64)
+            local = scipy.sparse.csr_matrix((positions, indices, indptr), shape=(n, N))[self.row_order]
+            local.indices = self.column_map[local.indices]
+            local.has_sorted_indices = False
+            local.sort_indices()
+            self.gather = local.data.astype(np.int64)
+            self.pattern = (local.indptr.astype(PETSc.IntType), local.indices.astype(PETSc.IntType))
+            self.blocked = PETSc.Mat().createAIJ(((n, N), (n, N)), bsize=self.block_size,
+                                                 csr=(*self.pattern, values[self.gather]), comm=pc.comm)
+            self.ksp.setOperators(self.blocked)
+            self.x, self.y = self.blocked.createVecs()
+        else:
+            self.blocked.zeroEntries()
+            self.blocked.setValuesCSR(*self.pattern, values[self.gather])
+            self.blocked.assemble()
+        self.ksp.setUp()
+
+    def apply(self, pc, x, y):
+        self.x.array[:] = x.array_r[self.row_order]
+        self.ksp.solve(self.x, self.y)
+        _check_inner(self.ksp, self.owner)
+        y.array[self.row_order] = self.y.array_r
+
+
+class BlockPreconditioner:
+    """The preconditioning matrix, index sets and sub-solvers of one :class:`TimeStepper`."""
+
+    def __init__(self, stepper):
+        self.stepper = stepper
+        model = stepper.model
+        self.doubly = model.doubly
+        self.splits = SPLITS_DOUBLY if self.doubly else SPLITS_COMPRESSIBLE
+        w, w_old = stepper.w, stepper.w_old
+        V = w.function_space
+        self.P_form = fem.form(self._preconditioner_form(model, w, w_old, V))
+        self.screened_form = fem.form(self._screened_form(model, w, w_old, V)) if self.doubly else None
+        self.index_sets = self._index_sets(stepper)
+        self.failure = ""  # set by an inner solve that failed
+
+    # -- forms ---------------------------------------------------------------------------
+    @staticmethod
+    def _components(dim: int, parts) -> ufl.core.expr.Expr:
+        """A mixed-space vector from its five parts (labels and velocities of length dim)."""
+        values = []
+        for part, size in zip(parts, (dim, dim, dim, dim, 1)):
+            if part is None:
+                values += [0] * size
+            else:
+                values += [part[i] for i in range(dim)] if size > 1 else [part]
+        return ufl.as_vector(values)
+
+    def _preconditioner_form(self, model, w, w_old, V):
+        dim = model.dim
+        trial, test = ufl.TrialFunction(V), ufl.TestFunction(V)
+        J = ufl.derivative(model.residual(w, w_old), w, trial)
+        d_xi, d_phi, d_uf, d_us, d_lam = ufl.split(trial)
+        eta_s, eta_f, v_f, v_s, q = ufl.split(test)
+        mid = Fields.of(w).midpoint(Fields.of(w_old))
+        dt = model.dt
+        # the linearised label update of one step, with the transport of the increment left out
+        xi_eliminated = -0.5 * dt * model.solid(mid).H * d_us
+        phi_eliminated = -0.5 * dt * model.fluid(mid).H * d_uf
+        labels_only = self._components(dim, (d_xi, d_phi, None, None, None))
+        form = ufl.replace(J, {trial: labels_only, test: self._components(dim, (eta_s, eta_f, None, None, None))})
+        velocity_rows = self._components(dim, (None, None, v_f, v_s, None))
+        velocity = self._components(dim, (xi_eliminated, phi_eliminated, d_uf, d_us, None))
+        form += ufl.replace(J, {trial: velocity, test: velocity_rows})
+        if not self.doubly:
+            # the pressure's own rows (a mass matrix). Its stiffness in the velocity rows,
+            # A_Up A_pp^-1 A_pL A_LL^-1 A_LU, is a grad-div through two L2 projections; the
+            # unprojected (broken) grad-div penalises element-scale modes the projection does
+            # not and did worse than leaving it out (see the module docstring)
+            form += ufl.replace(J, {trial: self._components(dim, (None, None, None, None, d_lam)),
+                                    test: self._components(dim, (None, None, None, None, q))})
+        if self.doubly:
+            c0, _, _ = self._schur_coefficients(model, mid)
+            form += c0 * ufl.inner(ufl.grad(d_lam), ufl.grad(q)) * model.dx
+        return form
+
+    def _schur_coefficients(self, model, mid):
+        """(c0, mass and Laplacian coefficients of the screened part) at the midpoint state."""
+        g = model.porosity(mid)
+        a_f = model.rho_f * g / model.dt
+        a_s = model.solid_density(mid) / model.dt
+        kappa = 0.5 * model.friction_coefficient(mid)
+        e = 0.25 * model.dt * longitudinal_modulus(model.cfg.model, model.dim) * model.stiffness(mid)
+        n0 = g**2 * (a_s + kappa) + 2 * g * (1 - g) * kappa + (1 - g) ** 2 * (a_f + kappa)
+        d0 = (a_f + kappa) * (a_s + kappa) - kappa**2
+        c0 = n0 / d0
+        c_inf = g**2 / (a_f + kappa)
+        screening = ufl.max_value(1 - c_inf / c0, SCREENING_FLOOR)
+        B = e * (a_f + kappa) * screening
+        return c0, n0 / B, g**2 * e / B
+
+    def _screened_form(self, model, w, w_old, V):
+        mid = Fields.of(w).midpoint(Fields.of(w_old))
+        _, mass, laplace = self._schur_coefficients(model, mid)
+        lam, q = ufl.TrialFunctions(V)[4], ufl.TestFunctions(V)[4]
+        return (mass * lam * q + laplace * ufl.inner(ufl.grad(lam), ufl.grad(q))) * model.dx
+
+    # -- index sets ----------------------------------------------------------------------
+    def _index_sets(self, stepper) -> dict[str, PETSc.IS]:
+        """Owned global rows of each split (sorted, as MPIAIJ sub-matrices need)."""
+        W = stepper.W
+        owned = W.dofmap.index_map.size_local * W.dofmap.index_map_bs
+        start = W.dofmap.index_map.local_range[0] * W.dofmap.index_map_bs
+        sets = {}
+        for split in self.splits:
+            local = np.concatenate([np.asarray(stepper.collapsed[i][1]) for i in FIELDS_OF_SPLIT[split]])
+            local = np.sort(local[local < owned])
+            sets[split] = PETSc.IS().createGeneral((local + start).astype(PETSc.IntType), comm=stepper.comm)
+        return sets
+
+    # -- setup ---------------------------------------------------------------------------
+    def create_matrices(self, assemble):
+        """Allocate P (and the screened Schur part) with ``assemble(form) -> Mat``."""
+        self.P = assemble(self.P_form)
+        self.screened_full = assemble(self.screened_form) if self.doubly else None
+        self.screened = None
+        return self.P
+
+    def assemble(self, assemble_into):
+        """Re-assemble P (and the screened part) at the current state."""
+        assemble_into(self.P_form, self.P)
+        if self.doubly:
+            assemble_into(self.screened_form, self.screened_full)
+            is_mu = self.index_sets["mu"]
+            if self.screened is None:
+                self.screened = self.screened_full.createSubMatrix(is_mu, is_mu)
+            else:
+                self.screened_full.createSubMatrix(is_mu, is_mu, submat=self.screened)
+
+    def configure(self, pc: PETSc.PC, prefix: str, user_set) -> None:
+        """Define the splits on ``pc`` (type fieldsplit) and the Schur sum on the mu split
+        unless the options database names another PC for it (``user_set(key)``)."""
+        for split in self.splits:
+            pc.setFieldSplitIS((split, self.index_sets[split]))
+        subs = dict(zip(self.splits, pc.getFieldSplitSubKSP()))
+        self.split_solvers = subs
+        if self.doubly and not user_set(prefix + "fieldsplit_mu_pc_type"):
+            sub = subs["mu"].getPC()
+            sub.setType("python")
+            sub.setPythonContext(SchurSum(self.screened, prefix + "fieldsplit_mu_", self))
+        if not user_set(prefix + "fieldsplit_velocity_pc_type"):
+            sub = subs["velocity"].getPC()
+            sub.setType("python")
+            row_order, column_map = self._nodal_velocity_order(self.stepper)
+            sub.setPythonContext(NodalVelocity(row_order, column_map, 2 * self.stepper.msh.geometry.dim,
+                                               prefix + "fieldsplit_velocity_nodal_", self.stepper.comm, self))
+
+    def check_splits(self) -> None:
+        """Raise :class:`InnerSolveError` if a split's own solve failed. (PETSc lets a split
+        that stops at its iteration limit pass; an iterative split configured by the user
+        must reach its tolerance.)"""
+        for ksp in getattr(self, "split_solvers", {}).values():
+            _check_inner(ksp, self)
+
+    def _nodal_velocity_order(self, stepper):
+        """(row_order, column_map) of :class:`NodalVelocity`: u_f and u_s nodes paired by coordinates."""
+        W = stepper.W
+        owned = W.dofmap.index_map.size_local * W.dofmap.index_map_bs
+        split_rows = self.index_sets["velocity"].getIndices() - W.dofmap.index_map.local_range[0]
+        nodes = []
+        for field in (2, 3):
+            space, dofs = stepper.collapsed[field]
+            bs = space.dofmap.index_map_bs
+            count = space.dofmap.index_map.size_local
+            coordinates = np.round(space.tabulate_dof_coordinates()[:count], 10)
+            order = np.lexsort(coordinates.T[::-1])
+            nodes.append(np.asarray(dofs).reshape(-1, bs)[:count][order])
+        rows = np.hstack(nodes).ravel()  # W local indices, node by node
+        if rows.size != split_rows.size or (rows >= owned).any():
+            raise RuntimeError("velocity nodes of u_f and u_s do not pair up")
+        row_order = np.searchsorted(split_rows, rows)
+        new_of_old = np.empty_like(row_order)
+        new_of_old[row_order] = np.arange(row_order.size)
+        comm = stepper.comm
+        sizes = comm.allgather(row_order.size)
+        offset = sum(sizes[:comm.rank])
+        column_map = np.concatenate(comm.allgather(new_of_old + offset))
+        return row_order.astype(np.int64), column_map.astype(np.int64)
+

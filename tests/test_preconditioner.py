@@ -1,0 +1,176 @@
+"""The block preconditioner (porodolfinx.preconditioner): same solution as MUMPS, bounded
+Krylov counts on two mesh levels, convergence failures reported with the KSP reason, and
+manufactured-solution orders in h and dt (serial and under mpirun -n 2)."""
+
+import numpy as np
+import pytest
+from helpers import observed_orders
+from mpi4py import MPI
+from petsc4py import PETSc
+
+from porodolfinx.config import Config, config_from_dict
+from porodolfinx.interval import interval_stepper
+from porodolfinx.manufactured import ManufacturedSolution, difference_norms, run_manufactured
+from porodolfinx.timestepping import SolverError
+
+COMM = MPI.COMM_WORLD
+# mean Krylov iterations per Newton step at relative tolerance 1e-8, with room above
+# the measured counts (2D 10-16, 3D 20-26 on 1 and 2 ranks; benchmarks/results/preconditioner.md)
+KRYLOV_BOUND = {2: 22, 3: 32}
+
+
+def box_config(kind: str, dim: int, cells: int, solver: str, dt: float = 0.05, steps: int = 2, **solver_options):
+    return config_from_dict({
+        "model": {"kind": kind, "K": 1.0, "g0": 0.5},
+        "muscle": {"kind": "patch", "S0": 0.3, "W": 0.25, "T": 1.0},
+        "domain": {"dim": dim, "L": 0.5, "cells": cells, "cross_cells": cells, "width": 1.0},
+        "time": {"t_end": steps * dt, "dt": dt}, "output": {"interval": steps * dt},
+        "solver": {"linear_solver": solver, "atol": 1e-10, "rtol": 1e-11, **solver_options}}, Config)
+
+
+def advance(cfg, steps: int = 2):
+    stepper = interval_stepper(cfg, COMM)
+    for _ in range(steps):
+        stepper.step()
+    return stepper
+
+
+@pytest.mark.parametrize("dim, levels", [(2, (8, 16)), (3, (3, 4))])
+def test_block_matches_mumps_with_bounded_iterations(dim, levels):
+    for cells in levels:
+        block = advance(box_config("doubly_incompressible", dim, cells, "block"))
+        direct = advance(box_config("doubly_incompressible", dim, cells, "mumps"))
+        scale = COMM.allreduce(float(np.abs(direct.w.x.array).max()), op=MPI.MAX)
+        difference = COMM.allreduce(float(np.abs(block.w.x.array - direct.w.x.array).max()), op=MPI.MAX)
+        # both Newton iterations stop at residual 1e-10; the linear solves at 1e-8 relative
+        assert difference <= 1e-7 * scale, (cells, difference, scale)
+        counts = block.linear_iterations
+        assert np.mean(counts) <= KRYLOV_BOUND[dim], (cells, counts)
+        assert direct.linear_iterations == [1] * len(direct.linear_iterations)
+
+
+def test_block_matches_mumps_compressible_matrix():
+    block = advance(box_config("compressible_matrix", 2, 8, "block"))
+    direct = advance(box_config("compressible_matrix", 2, 8, "mumps"))
+    scale = COMM.allreduce(float(np.abs(direct.w.x.array).max()), op=MPI.MAX)
+    difference = COMM.allreduce(float(np.abs(block.w.x.array - direct.w.x.array).max()), op=MPI.MAX)
+    assert difference <= 1e-7 * scale
+    assert np.mean(block.linear_iterations) <= 40
+
+
+def test_failed_krylov_solve_names_the_reason():
+    options = PETSc.Options()
+    key = "porodolfinx_newton_ksp_max_it"
+    options.setValue(key, 2)  # an options-database override of the built-in default
+    try:
+        stepper = interval_stepper(box_config("doubly_incompressible", 2, 8, "block"), COMM)
+        before = stepper.w.x.array.copy()
+        with pytest.raises(SolverError, match="DIVERGED_MAX_IT .* after 2 iterations"):
+            stepper.step()
+        assert np.array_equal(stepper.w.x.array, before)  # the state of the last good step is kept
+    finally:
+        options.delValue(key)
+
+
+def test_block_options_leave_no_global_options():
+    interval_stepper(box_config("doubly_incompressible", 2, 8, "block"), COMM)
+    assert not any(key.startswith("porodolfinx_") for key in PETSc.Options().getAll())
+
+
+def mms_config(kind: str, dim: int, dt: float, steps: int, solver: str = "block") -> Config:
+    return config_from_dict({
+        "model": {"kind": kind, "K": 1.0, "g0": 0.5},
+        "muscle": {"kind": "patch", "S0": 0.2, "W": 0.3, "T": 1.0},
+        "domain": {"dim": dim}, "time": {"t_end": dt * steps, "dt": dt}, "output": {"interval": dt * steps},
+        "solver": {"linear_solver": solver, "atol": 1e-11, "rtol": 1e-11}}, Config)
+
+
+@pytest.mark.parametrize("kind", ["doubly_incompressible", "compressible_matrix"])
+def test_manufactured_solution_orders_in_h(kind):
+    """Labels at order 3, mu (P1) at order 2 in 2D. The velocities have no viscosity and
+    reach order 2 only from 32 cells on (benchmarks/results/mms_convergence.md); they are
+    checked there, and here to converge."""
+    solution = ManufacturedSolution(omega=1.0)
+    levels = (4, 8, 16)
+    runs = [run_manufactured(mms_config(kind, 2, 0.0025, 4), n, 4, solution, COMM) for n in levels]
+    h = [1.0 / n for n in levels]
+    for field, least in (("xi", 2.7), ("phi", 2.7), ("lam", 1.7) if kind == "doubly_incompressible" else ("lam", 1.7)):
+        orders = observed_orders(h, [r.errors[field] for r in runs])
+        assert orders.min() >= least, (field, orders)
+    for field in ("u_f", "u_s"):
+        errors = [r.errors[field] for r in runs]
+        assert errors[-1] < 0.5 * errors[0], (field, errors)
+
+
+def test_manufactured_solution_second_order_in_dt_and_block_equals_mumps():
+    solution = ManufacturedSolution(omega=8.0)
+    runs = [run_manufactured(mms_config("doubly_incompressible", 2, 0.16 / steps, steps), 6, steps, solution, COMM)
+            for steps in (4, 8, 16)]
+    differences = [difference_norms(a, b, COMM) for a, b in zip(runs, runs[1:])]
+    for field in ("xi", "u_f", "u_s"):
+        order = np.log2(differences[0][field] / differences[1][field])
+        assert order >= 1.7, (field, order)  # 1.74 for u_s at 6 cells (2.0 on finer meshes: benchmark)
+    direct = run_manufactured(mms_config("doubly_incompressible", 2, 0.04, 4, "mumps"), 6, 4, solution, COMM)
+    agreement = difference_norms(runs[0], direct, COMM)
+    scale = COMM.allreduce(float(np.abs(direct.fields["u_s"]).max()), op=MPI.MAX)
+    assert max(agreement.values()) <= 1e-7 * max(scale, 1.0)
+
+
+def test_manufactured_solution_3d_converges_with_block_solver():
+    solution = ManufacturedSolution(omega=1.0)
+    runs = [run_manufactured(mms_config("doubly_incompressible", 3, 0.0025, 2), n, 2, solution, COMM) for n in (2, 4)]
+    for field in ("xi", "phi"):
+        assert np.log2(runs[0].errors[field] / runs[1].errors[field]) >= 2.5, field
+    assert np.mean(runs[1].linear_iterations) <= KRYLOV_BOUND[3]
+
+
+def test_block_solver_example_is_valid():
+    from helpers import REPO
+
+    from porodolfinx.config import load_config
+
+    cfg = load_config(f"{REPO}/examples/block_solver_3d.toml")
+    assert cfg.solver.linear_solver == "block" and cfg.domain.dim == 3
+
+
+@pytest.mark.parametrize("inner, expected", [
+    ("fieldsplit_mu_laplace_", "inner solve porodolfinx_newton_fieldsplit_mu_laplace_ failed: KSP reason DIVERGED_MAX_IT"),
+    ("fieldsplit_labels_", "inner solve porodolfinx_newton_fieldsplit_labels_ failed: KSP reason DIVERGED_MAX_IT"),
+])
+def test_failed_inner_solve_is_reported(inner, expected):
+    """An inner Krylov solve that cannot converge (one CG iteration to 1e-14) stops Newton
+    with its reason, and the state of the last good step is kept."""
+    options = PETSc.Options()
+    keys = {f"porodolfinx_newton_{inner}{key}": value
+            for key, value in (("ksp_type", "cg"), ("ksp_max_it", 1), ("ksp_rtol", 1e-14), ("ksp_error_if_not_converged", 0))}
+    for key, value in keys.items():
+        options.setValue(key, value)
+    try:
+        stepper = interval_stepper(box_config("doubly_incompressible", 2, 8, "block"), COMM)
+        before = stepper.w.x.array.copy()
+        with pytest.raises(SolverError, match=expected):
+            stepper.step()
+        assert np.array_equal(stepper.w.x.array, before)
+    finally:
+        for key in keys:
+            options.delValue(key)
+
+
+def test_sneeze_with_block_solver_matches_mumps(tmp_path_factory):
+    """The coarse 2D sneeze (open top, no-slip walls, blended material) over its first
+    120 s: the block solver reproduces the MUMPS run's volumes."""
+    from porodolfinx.sneeze import run_sneeze
+    from porodolfinx.sneeze_config import SneezeConfig
+
+    base = SneezeConfig().replace(mesh=dict(size_factor=3.0), time=dict(dt=20.0, t_end=120.0),
+                                  output=dict(interval=60.0))
+    runs = {}
+    for solver in ("block", "mumps"):
+        path = tmp_path_factory.mktemp(f"sneeze_{solver}") if COMM.rank == 0 else None
+        path = COMM.bcast(path, root=0)
+        runs[solver] = run_sneeze(base.replace(solver=dict(linear_solver=solver)), path, COMM, progress=False,
+                                  plots=False)
+    for key in ("expelled_volume", "sponge_volume", "solid_volume", "water_left_sponge"):
+        block, direct = (np.asarray(runs[s].series[key]) for s in ("block", "mumps"))
+        assert np.abs(block - direct).max() <= 1e-8 * np.abs(direct).max(), key
+    assert all(runs[s].completed for s in runs)
