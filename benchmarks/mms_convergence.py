@@ -1,6 +1,6 @@
 """Manufactured-solution convergence of both models in 2D and 3D (porodolfinx.manufactured).
 
-Space: the exact fields with omega = 1 over 4 steps of dt = 0.0025 (time error below
+Space: the exact fields with omega = 2 over 4 steps of dt = 0.0025 (time error below
 the spatial one), L2 errors at the end on three mesh levels, solved with the block
 preconditioner; at the coarsest level also with MUMPS, and the largest difference
 between the two final states is recorded. Time: omega = 8 to t = 0.16 with dt = 0.04
@@ -8,7 +8,10 @@ between the two final states is recorded. Time: omega = 8 to t = 0.16 with dt = 
 states (the spatial error cancels) and are given next to the errors against the exact
 fields. K = 1, g0 = 0.5, alpha = 1, shear = 0.5, muscle patch S0 = 0.2, W = 0.3.
 
-    /usr/bin/python3 benchmarks/mms_convergence.py [--quick] [--output FILE.json]
+    /usr/bin/python3 benchmarks/mms_convergence.py [--quick] [--kinds ...] [--dims ...] [--output FILE.json]
+    /usr/bin/python3 benchmarks/mms_convergence.py --merge A.json B.json --output FILE.json
+
+(the second form joins the results of runs split by model, e.g. one per core).
 """
 
 from __future__ import annotations
@@ -29,6 +32,7 @@ from mpi4py import MPI  # noqa: E402
 from porodolfinx.config import Config, config_from_dict  # noqa: E402
 from porodolfinx.io import write_text  # noqa: E402
 from porodolfinx.manufactured import FIELD_NAMES, ManufacturedSolution, difference_norms, run_manufactured  # noqa: E402
+from porodolfinx.timestepping import SolverError  # noqa: E402
 
 KINDS = ("doubly_incompressible", "compressible_matrix")
 
@@ -46,7 +50,7 @@ def orders(values: list[float], ratios: list[float]) -> list[float]:
 
 
 def space_study(kind, dim, levels, comm):
-    solution = ManufacturedSolution(omega=1.0)
+    solution = ManufacturedSolution(omega=2.0)
     runs = []
     for n in levels:
         start = time.perf_counter()
@@ -89,7 +93,9 @@ def markdown(results, machine, command):
              "Design orders (P2/P1 Taylor-Hood, implicit midpoint): labels 3, velocities 2 (no viscosity in either "
              "phase: no elliptic gain for the velocities), mu 2, time 2.", ""]
     for r in results:
-        if r["study"] == "h":
+        if r["study"] == "failed":
+            lines += [f"### {r['kind']}, {r['dim']}D: a study failed: {r['failure']}", ""]
+        elif r["study"] == "h":
             lines += [f"### {r['kind']}, {r['dim']}D, mesh levels {r['levels']} ({r['unknowns']} unknowns)", "",
                       "| field | L2 errors | observed orders | block vs MUMPS (max rel. difference) |", "|---|---|---|---|"]
             for f in FIELD_NAMES:
@@ -110,21 +116,35 @@ def markdown(results, machine, command):
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--quick", action="store_true")
+    parser.add_argument("--kinds", nargs="+", choices=KINDS, default=list(KINDS))
+    parser.add_argument("--dims", nargs="+", type=int, choices=(2, 3), default=[2, 3])
+    parser.add_argument("--merge", nargs="+", type=Path, help="join these result files into --output")
     parser.add_argument("--output", type=Path, default=REPO / "benchmarks" / "results" / "mms_convergence.json")
     args = parser.parse_args()
     comm = MPI.COMM_WORLD
-    levels = {2: [4, 8, 16], 3: [2, 3, 4]} if args.quick else {2: [16, 32, 64], 3: [3, 6, 9]}
-    time_cells = {2: 8, 3: 3} if args.quick else {2: 16, 3: 4}
-    steps = [4, 8, 16] if args.quick else [4, 8, 16, 32]
-    results = []
-    for kind in KINDS:
-        for dim in (2, 3):
-            results.append(space_study(kind, dim, levels[dim], comm))
-            results.append(time_study(kind, dim, time_cells[dim], steps, comm))
-            if comm.rank == 0:
-                write_text(args.output, json.dumps(results, indent=1) + "\n")
     machine = f"{platform.node()} ({platform.machine()}), {comm.size} rank(s)"
     command = "/usr/bin/python3 benchmarks/mms_convergence.py" + (" --quick" if args.quick else "")
+    if args.merge:
+        results = [r for path in args.merge for r in json.loads(path.read_text())]
+        results.sort(key=lambda r: (KINDS.index(r["kind"]), r["dim"], r["study"] != "h"))
+        write_text(args.output, json.dumps(results, indent=1) + "\n")
+        write_text(args.output.with_suffix(".md"), markdown(results, machine, command + " (one run per model, merged)"))
+        return
+    levels = {2: [4, 8, 16], 3: [2, 3, 4]} if args.quick else {2: [16, 32, 64], 3: [3, 6, 9]}
+    time_cells = {2: 8, 3: 3} if args.quick else {2: 16, 3: 4}
+    # 3D: the coarse cube leaves 0 < g < 1 at dt = 0.04 with omega = 8, so it starts at 0.02
+    steps = {2: [4, 8, 16] if args.quick else [4, 8, 16, 32], 3: [8, 16, 32]}
+    results = []
+    for kind in args.kinds:
+        for dim in args.dims:
+            for study in (lambda: space_study(kind, dim, levels[dim], comm),
+                          lambda: time_study(kind, dim, time_cells[dim], steps[dim], comm)):
+                try:
+                    results.append(study())
+                except SolverError as error:  # kept with the reason; the other studies go on
+                    results.append(dict(kind=kind, dim=dim, study="failed", failure=str(error)))
+                if comm.rank == 0:
+                    write_text(args.output, json.dumps(results, indent=1) + "\n")
     if comm.rank == 0:
         write_text(args.output.with_suffix(".md"), markdown(results, machine, command))
 

@@ -166,16 +166,20 @@ def summary(records: list[dict], machine: str, command: str) -> str:
                 lines.append(f"- {dim}D {name} sweep: Krylov mean {min(its):.1f} to {max(its):.1f}, spread "
                              f"{max(its) / min(its):.2f}x (target <= 2x)")
     for dim in (2, 3):
-        largest = [r for r in ok if r["dim"] == dim and r["sweep"] == "h"]
-        if largest:
-            top = max(r["unknowns"] for r in largest)
-            pair = {(r["solver"], r["ranks"]): r for r in largest if r["unknowns"] == top}
-            for ranks in (1, 2):
-                if ("block", ranks) in pair and ("mumps", ranks) in pair:
-                    b, m = pair[("block", ranks)], pair[("mumps", ranks)]
-                    lines.append(f"- {dim}D largest case ({top} unknowns, {ranks} ranks): MUMPS / block linear time "
-                                 f"{m['linear_s_per_step'] / b['linear_s_per_step']:.2f}x, whole step "
-                                 f"{m['solve_s_per_step'] / b['solve_s_per_step']:.2f}x (target >= 2x)")
+        h_runs = [r for r in ok if r["dim"] == dim and r["sweep"] == "h"]
+        for ranks in (1, 2):
+            pair = {}
+            for r in h_runs:
+                if r["ranks"] == ranks:
+                    pair.setdefault(r["unknowns"], {})[r["solver"]] = r
+            both = [n for n, runs in pair.items() if len(runs) == 2]
+            if both:
+                n = max(both)
+                b, m = pair[n]["block"], pair[n]["mumps"]
+                largest = "the largest case" if n == max(pair) else f"the largest case MUMPS finished (block alone: {max(pair)})"
+                lines.append(f"- {dim}D, {ranks} rank(s), {largest}, {n} unknowns: MUMPS / block linear time "
+                             f"{m['linear_s_per_step'] / b['linear_s_per_step']:.1f}x, whole step "
+                             f"{m['solve_s_per_step'] / b['solve_s_per_step']:.1f}x (target >= 2x)")
     for dim in (2, 3):
         for solver in ("block", "mumps"):
             one = {r["unknowns"]: r for r in ok if r["dim"] == dim and r["solver"] == solver and r["ranks"] == 1
@@ -195,13 +199,26 @@ def summary(records: list[dict], machine: str, command: str) -> str:
     return "\n".join(lines) + "\n"
 
 
+def render(path: Path) -> None:
+    """Rewrite the markdown summary next to the records in ``path``."""
+    from porodolfinx.io import write_text
+
+    records = json.loads(path.read_text())
+    machine = f"{platform.node()} ({platform.machine()}, {os.cpu_count()} cores)"
+    write_text(path.with_suffix(".md"), summary(records, machine, "/usr/bin/python3 benchmarks/preconditioner.py"))
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--quick", action="store_true", help="small 2D and 3D sweeps (a few minutes)")
     parser.add_argument("--output", type=Path, default=REPO / "benchmarks" / "results" / "preconditioner.json")
     parser.add_argument("--timeout", type=float, default=3600.0, help="seconds per run before it counts as failed")
     parser.add_argument("--case", help=argparse.SUPPRESS)  # internal: run one case in this process
+    parser.add_argument("--render", action="store_true", help="only rewrite FILE.md from the records in --output")
     args = parser.parse_args()
+    if args.render:
+        render(args.output)
+        return
     if args.case:
         record = run_case(json.loads(args.case))
         if record is not None:

@@ -3,13 +3,17 @@
 Smooth exact fields on the box [-1/2, 1/2] x [0, 1]^(d-1) (any dimension),
 
     xi = A s(t) a(x),  phi = A s(t) b(x),  u_s = U c(t) e(x),  u_f = U c(t) f(x),
-    lam = P c(t) m(x),  s = 1 + sin(omega t),  c = cos(omega t),
+    lam = P c(t) m(x),  s = 1 + sin(omega t),  c = sin(omega t),
 
 with trigonometric a, b, e, f, m that do not vanish on the boundary. The source of every
 equation is the continuous residual of the exact fields, in the same weak form as the
 time step (:meth:`porodolfinx.forms.PorousModel.weak_form`): the momenta's time
 derivatives exactly, every other term at the step midpoint, the constraint at the end
-of the step, the multiplier at the midpoint. Every field is held at its exact value on
+of the step, the multiplier at the midpoint. The run starts deformed and at rest
+(c(0) = 0): initial velocities that do not satisfy the discrete constraint would start
+an undamped oscillation (implicit midpoint does not damp stiff modes) whose amplitude
+converges erratically (measured with c = cos: u_s order 0.9 from 16 to 32 cells in 2D).
+Every field is held at its exact value on
 the boundary (the compressible model's projected pressure is algebraic and is left
 free). With A = 0.08 the label gradient reaches 0.5, so det grad X varies by +-40%:
 every nonlinear term matters. The muscle stress (`[muscle]`, e.g. the patch) is part
@@ -62,7 +66,7 @@ class ManufacturedSolution:
     def fields(self, x, t) -> Fields:
         """The exact fields at time ``t`` (a UFL scalar) and point ``x``."""
         a, b, e, f, m = self._shapes(x)
-        s, c = 1 + ufl.sin(self.omega * t), ufl.cos(self.omega * t)
+        s, c = 1 + ufl.sin(self.omega * t), ufl.sin(self.omega * t)
         A, U = self.amplitude, self.speed
         return Fields(xi=A * s * a, phi=A * s * b, u_f=U * c * f, u_s=U * c * e, lam=self.multiplier * c * m)
 
@@ -73,7 +77,7 @@ class ManufacturedSolution:
         a, b, e, f, m = self._shapes(x)
         omega, A, U = self.omega, self.amplitude, self.speed
         s_t = omega * ufl.cos(omega * t)
-        c_t = -omega * ufl.sin(omega * t)
+        c_t = omega * ufl.cos(omega * t)
         exact = self.fields(x, t)
         xi_t, phi_t = A * s_t * a, A * s_t * b
         uf_t, us_t = U * c_t * f, U * c_t * e

@@ -87,19 +87,19 @@ def mms_config(kind: str, dim: int, dt: float, steps: int, solver: str = "block"
 
 @pytest.mark.parametrize("kind", ["doubly_incompressible", "compressible_matrix"])
 def test_manufactured_solution_orders_in_h(kind):
-    """Labels at order 3, mu (P1) at order 2 in 2D. The velocities have no viscosity and
-    reach order 2 only from 32 cells on (benchmarks/results/mms_convergence.md); they are
-    checked there, and here to converge."""
-    solution = ManufacturedSolution(omega=1.0)
+    """Design orders in 2D: labels 3, multiplier 2, velocities 2 (no viscosity: no elliptic
+    gain). At 4 cells the velocities are pre-asymptotic, so their order is taken from 8 to
+    16 cells (measured 1.8-2.1; 2.0-3.0 on finer meshes, benchmarks/results/mms_convergence.md)."""
+    solution = ManufacturedSolution(omega=2.0)
     levels = (4, 8, 16)
     runs = [run_manufactured(mms_config(kind, 2, 0.0025, 4), n, 4, solution, COMM) for n in levels]
     h = [1.0 / n for n in levels]
-    for field, least in (("xi", 2.7), ("phi", 2.7), ("lam", 1.7) if kind == "doubly_incompressible" else ("lam", 1.7)):
+    for field, least in (("xi", 2.7), ("phi", 2.7), ("lam", 1.7)):
         orders = observed_orders(h, [r.errors[field] for r in runs])
         assert orders.min() >= least, (field, orders)
     for field in ("u_f", "u_s"):
-        errors = [r.errors[field] for r in runs]
-        assert errors[-1] < 0.5 * errors[0], (field, errors)
+        orders = observed_orders(h[1:], [r.errors[field] for r in runs[1:]])
+        assert orders.min() >= 1.6, (field, orders)
 
 
 def test_manufactured_solution_second_order_in_dt_and_block_equals_mumps():
