@@ -62,8 +62,8 @@ def space_study(kind, dim, levels, comm):
                   + f", Krylov {sum(run.linear_iterations) / len(run.linear_iterations):.1f}, "
                   f"{time.perf_counter() - start:.0f} s", flush=True)
     direct = run_manufactured(config(kind, dim, 0.0025, 4, "mumps"), levels[0], 4, solution, comm)
-    difference = difference_norms(runs[0], direct, comm)
-    scale = {name: comm.allreduce(float(abs(direct.fields[name]).max(initial=0.0)), op=MPI.MAX) for name in FIELD_NAMES}
+    difference = difference_norms(runs[0], direct)
+    scale = {name: float(abs(direct.fields[name]).max(initial=0.0)) for name in FIELD_NAMES}
     ratios = [b / a for a, b in zip(levels, levels[1:])]
     return dict(kind=kind, dim=dim, study="h", levels=levels, unknowns=[r.unknowns for r in runs],
                 errors={f: [r.errors[f] for r in runs] for f in FIELD_NAMES},
@@ -72,17 +72,17 @@ def space_study(kind, dim, levels, comm):
                 block_vs_mumps_relative={f: difference[f] / max(scale[f], 1e-300) for f in FIELD_NAMES})
 
 
-def time_study(kind, dim, cells, steps_list, comm):
+def time_study(kind, dim, cells, steps_list, comm, solver="block"):
     solution = ManufacturedSolution(omega=8.0)
     t_end = 0.16
     runs = []
     for steps in steps_list:
-        runs.append(run_manufactured(config(kind, dim, t_end / steps, steps, "block"), cells, steps, solution, comm))
+        runs.append(run_manufactured(config(kind, dim, t_end / steps, steps, solver), cells, steps, solution, comm))
         if comm.rank == 0:
             print(f"{kind} {dim}D dt: {t_end / steps:g}, " + ", ".join(f"{k} {v:.2e}" for k, v in runs[-1].errors.items()),
                   flush=True)
-    differences = [difference_norms(a, b, comm) for a, b in zip(runs, runs[1:])]
-    return dict(kind=kind, dim=dim, study="dt", cells=cells, dt=[t_end / s for s in steps_list],
+    differences = [difference_norms(a, b) for a, b in zip(runs, runs[1:])]
+    return dict(kind=kind, dim=dim, study="dt", cells=cells, solver=solver, dt=[t_end / s for s in steps_list],
                 errors={f: [r.errors[f] for r in runs] for f in FIELD_NAMES},
                 differences={f: [d[f] for d in differences] for f in FIELD_NAMES},
                 orders={f: orders([d[f] for d in differences], [2.0] * (len(differences) - 1)) for f in FIELD_NAMES})
@@ -103,7 +103,7 @@ def markdown(results, machine, command):
                              + ", ".join(f"{o:.2f}" for o in r["orders"][f]) + f" | {r['block_vs_mumps_relative'][f]:.1e} |")
             lines += ["", "Krylov iterations per Newton step (mean): " + ", ".join(f"{k:.1f}" for k in r["krylov_mean"]), ""]
         else:
-            lines += [f"### {r['kind']}, {r['dim']}D, {r['cells']} cells, dt = {r['dt']}", "",
+            lines += [f"### {r['kind']}, {r['dim']}D, {r['cells']} cells, dt = {r['dt']} ({r.get('solver', 'block')})", "",
                       "| field | L2 errors vs exact | successive differences | observed orders |", "|---|---|---|---|"]
             for f in FIELD_NAMES:
                 lines.append(f"| {f} | " + ", ".join(f"{e:.2e}" for e in r["errors"][f]) + " | "
@@ -119,6 +119,9 @@ def main():
     parser.add_argument("--kinds", nargs="+", choices=KINDS, default=list(KINDS))
     parser.add_argument("--dims", nargs="+", type=int, choices=(2, 3), default=[2, 3])
     parser.add_argument("--merge", nargs="+", type=Path, help="join these result files into --output")
+    parser.add_argument("--time-solver", choices=("block", "mumps"), default="block",
+                        help="linear solver of the dt study (the compressible model's block preconditioner lacks the "
+                             "pore-pressure stiffness and is slow at dt = 0.04)")
     parser.add_argument("--output", type=Path, default=REPO / "benchmarks" / "results" / "mms_convergence.json")
     args = parser.parse_args()
     comm = MPI.COMM_WORLD
@@ -138,7 +141,7 @@ def main():
     for kind in args.kinds:
         for dim in args.dims:
             for study in (lambda: space_study(kind, dim, levels[dim], comm),
-                          lambda: time_study(kind, dim, time_cells[dim], steps[dim], comm)):
+                          lambda: time_study(kind, dim, time_cells[dim], steps[dim], comm, args.time_solver)):
                 try:
                     results.append(study())
                 except SolverError as error:  # kept with the reason; the other studies go on

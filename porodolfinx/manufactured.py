@@ -165,7 +165,7 @@ class ManufacturedRun:
     errors: dict[str, float]
     newton_iterations: list[int]
     linear_iterations: list[int]
-    fields: dict[str, np.ndarray]  # owned dofs of each field at the end, for comparisons between runs
+    fields: dict[str, np.ndarray]  # every dof of each field at the end (TimeStepper.gathered)
 
 
 def run_manufactured(cfg: Config, cells: int, steps: int, solution: ManufacturedSolution | None = None,
@@ -198,14 +198,12 @@ def run_manufactured(cfg: Config, cells: int, steps: int, solution: Manufactured
         if name == "lam":
             e = exact_mid.lam
         errors[name] = math.sqrt(stepper.integral(fem.form(ufl.inner(h - e, h - e) * dx)))
-    fields = {name: np.concatenate([stepper.owned_values(i, c) for c in range(max(1, stepper.collapsed[i][0].dofmap.index_map_bs))])
-              for i, name in enumerate(FIELD_NAMES)}
+    fields = {name: stepper.gathered(i) for i, name in enumerate(FIELD_NAMES)}
     return ManufacturedRun(cells=cells, dt=cfg.time.dt, steps=steps, unknowns=stepper.W.dofmap.index_map.size_global,
                            errors=errors, newton_iterations=newton, linear_iterations=list(stepper.linear_iterations),
                            fields=fields)
 
 
-def difference_norms(a: ManufacturedRun, b: ManufacturedRun, comm: MPI.Comm) -> dict[str, float]:
-    """Global max |a - b| per field (same mesh and ranks), for time-step orders and solver comparisons."""
-    return {name: comm.allreduce(float(np.abs(a.fields[name] - b.fields[name]).max(initial=0.0)), op=MPI.MAX)
-            for name in FIELD_NAMES}
+def difference_norms(a: ManufacturedRun, b: ManufacturedRun) -> dict[str, float]:
+    """max |a - b| over the dofs of each field (same mesh), for time-step orders and solver comparisons."""
+    return {name: float(np.abs(a.fields[name] - b.fields[name]).max(initial=0.0)) for name in FIELD_NAMES}

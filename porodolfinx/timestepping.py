@@ -263,6 +263,20 @@ class TimeStepper:
         dofs = dofs.reshape(-1, dim)[:, component] if dim > 1 else dofs
         return self.w.x.array[dofs[dofs < owned]]
 
+    def gathered(self, field: int) -> np.ndarray:
+        """All dof values of one field on every rank, components one after the other, each
+        sorted by dof coordinates: comparable between runs whatever the partition."""
+        space = self.collapsed[field][0]
+        owned = space.dofmap.index_map.size_local
+        points = space.tabulate_dof_coordinates()[:owned]
+        parts = []
+        for component in range(max(1, space.dofmap.index_map_bs)):
+            pairs = self.comm.allgather((points, self.owned_values(field, component)))
+            coordinates = np.vstack([p for p, _ in pairs])
+            values = np.concatenate([v for _, v in pairs])
+            parts.append(values[np.lexsort(np.round(coordinates, 12).T[::-1])])
+        return np.concatenate(parts)
+
     def midpoint_rates(self) -> tuple[float, float]:
         """(dissipation, muscle power) at the midpoint of the last step."""
         return tuple(self.integral(f) for f in self._rates_mid)

@@ -35,13 +35,18 @@ def advance(cfg, steps: int = 2):
     return stepper
 
 
+def state_difference(a, b) -> tuple[float, float]:
+    """(max |b|, max |a - b|) over every dof of both steppers (the partitions may differ)."""
+    pairs = [(a.gathered(i), b.gathered(i)) for i in range(5)]
+    return max(np.abs(y).max() for _, y in pairs), max(np.abs(x - y).max() for x, y in pairs)
+
+
 @pytest.mark.parametrize("dim, levels", [(2, (8, 16)), (3, (3, 4))])
 def test_block_matches_mumps_with_bounded_iterations(dim, levels):
     for cells in levels:
         block = advance(box_config("doubly_incompressible", dim, cells, "block"))
         direct = advance(box_config("doubly_incompressible", dim, cells, "mumps"))
-        scale = COMM.allreduce(float(np.abs(direct.w.x.array).max()), op=MPI.MAX)
-        difference = COMM.allreduce(float(np.abs(block.w.x.array - direct.w.x.array).max()), op=MPI.MAX)
+        scale, difference = state_difference(block, direct)
         # both Newton iterations stop at residual 1e-10; the linear solves at 1e-8 relative
         assert difference <= 1e-7 * scale, (cells, difference, scale)
         counts = block.linear_iterations
@@ -52,8 +57,7 @@ def test_block_matches_mumps_with_bounded_iterations(dim, levels):
 def test_block_matches_mumps_compressible_matrix():
     block = advance(box_config("compressible_matrix", 2, 8, "block"))
     direct = advance(box_config("compressible_matrix", 2, 8, "mumps"))
-    scale = COMM.allreduce(float(np.abs(direct.w.x.array).max()), op=MPI.MAX)
-    difference = COMM.allreduce(float(np.abs(block.w.x.array - direct.w.x.array).max()), op=MPI.MAX)
+    scale, difference = state_difference(block, direct)
     assert difference <= 1e-7 * scale
     assert np.mean(block.linear_iterations) <= 40
 
@@ -106,13 +110,13 @@ def test_manufactured_solution_second_order_in_dt_and_block_equals_mumps():
     solution = ManufacturedSolution(omega=8.0)
     runs = [run_manufactured(mms_config("doubly_incompressible", 2, 0.16 / steps, steps), 6, steps, solution, COMM)
             for steps in (4, 8, 16)]
-    differences = [difference_norms(a, b, COMM) for a, b in zip(runs, runs[1:])]
+    differences = [difference_norms(a, b) for a, b in zip(runs, runs[1:])]
     for field in ("xi", "u_f", "u_s"):
         order = np.log2(differences[0][field] / differences[1][field])
         assert order >= 1.7, (field, order)  # 1.74 for u_s at 6 cells (2.0 on finer meshes: benchmark)
     direct = run_manufactured(mms_config("doubly_incompressible", 2, 0.04, 4, "mumps"), 6, 4, solution, COMM)
-    agreement = difference_norms(runs[0], direct, COMM)
-    scale = COMM.allreduce(float(np.abs(direct.fields["u_s"]).max()), op=MPI.MAX)
+    agreement = difference_norms(runs[0], direct)
+    scale = float(np.abs(direct.fields["u_s"]).max())
     assert max(agreement.values()) <= 1e-7 * max(scale, 1.0)
 
 
