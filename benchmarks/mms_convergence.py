@@ -1,12 +1,12 @@
 """Manufactured-solution convergence of both models in 2D and 3D (porodolfinx.manufactured).
 
 Space: the exact fields with omega = 2 over 4 steps of dt = 0.0025 (time error below
-the spatial one), L2 errors at the end on three mesh levels, solved with the block
+the spatial one), label amplitude 0.08 (0.04 for the compressible model in 3D), L2 errors at the end on three mesh levels, solved with the block
 preconditioner; at the coarsest level also with MUMPS, and the largest difference
 between the two final states is recorded. Time: omega = 8 to t = 0.16 with dt = 0.04
 ... 0.005 on one mesh; the orders come from the differences of successive final
 states (the spatial error cancels) and are given next to the errors against the exact
-fields. K = 1, g0 = 0.5, alpha = 1, shear = 0.5, muscle patch S0 = 0.2, W = 0.3.
+fields; label amplitude 0.04 (2D), 0.03 (3D). K = 1, g0 = 0.5, alpha = 1, shear = 0.5, muscle patch S0 = 0.2, W = 0.3.
 
     /usr/bin/python3 benchmarks/mms_convergence.py [--quick] [--kinds ...] [--dims ...] [--output FILE.json]
     /usr/bin/python3 benchmarks/mms_convergence.py --merge A.json B.json --output FILE.json
@@ -49,8 +49,16 @@ def orders(values: list[float], ratios: list[float]) -> list[float]:
     return [math.log(a / b) / math.log(r) for a, b, r in zip(values, values[1:], ratios)]
 
 
+# label amplitudes that keep the exact fields in range (0 < g < 1, det grad X > 0): the
+# compressible model's g = g0 det grad Y reaches 1 in 3D at 0.08, and omega = 8 carries
+# s = 1 + sin(omega t) to 2 by t = 0.16
+SPACE_AMPLITUDE = {("doubly_incompressible", 2): 0.08, ("doubly_incompressible", 3): 0.08,
+                   ("compressible_matrix", 2): 0.08, ("compressible_matrix", 3): 0.04}
+TIME_AMPLITUDE = {2: 0.04, 3: 0.03}
+
+
 def space_study(kind, dim, levels, comm):
-    solution = ManufacturedSolution(omega=2.0)
+    solution = ManufacturedSolution(omega=2.0, amplitude=SPACE_AMPLITUDE[(kind, dim)])
     runs = []
     for n in levels:
         start = time.perf_counter()
@@ -65,7 +73,7 @@ def space_study(kind, dim, levels, comm):
     difference = difference_norms(runs[0], direct)
     scale = {name: float(abs(direct.fields[name]).max(initial=0.0)) for name in FIELD_NAMES}
     ratios = [b / a for a, b in zip(levels, levels[1:])]
-    return dict(kind=kind, dim=dim, study="h", levels=levels, unknowns=[r.unknowns for r in runs],
+    return dict(kind=kind, dim=dim, study="h", amplitude=solution.amplitude, levels=levels, unknowns=[r.unknowns for r in runs],
                 errors={f: [r.errors[f] for r in runs] for f in FIELD_NAMES},
                 orders={f: orders([r.errors[f] for r in runs], ratios) for f in FIELD_NAMES},
                 krylov_mean=[sum(r.linear_iterations) / len(r.linear_iterations) for r in runs],
@@ -73,7 +81,7 @@ def space_study(kind, dim, levels, comm):
 
 
 def time_study(kind, dim, cells, steps_list, comm, solver="block"):
-    solution = ManufacturedSolution(omega=8.0)
+    solution = ManufacturedSolution(omega=8.0, amplitude=TIME_AMPLITUDE[dim])
     t_end = 0.16
     runs = []
     for steps in steps_list:
@@ -82,7 +90,7 @@ def time_study(kind, dim, cells, steps_list, comm, solver="block"):
             print(f"{kind} {dim}D dt: {t_end / steps:g}, " + ", ".join(f"{k} {v:.2e}" for k, v in runs[-1].errors.items()),
                   flush=True)
     differences = [difference_norms(a, b) for a, b in zip(runs, runs[1:])]
-    return dict(kind=kind, dim=dim, study="dt", cells=cells, solver=solver, dt=[t_end / s for s in steps_list],
+    return dict(kind=kind, dim=dim, study="dt", amplitude=solution.amplitude, cells=cells, solver=solver, dt=[t_end / s for s in steps_list],
                 errors={f: [r.errors[f] for r in runs] for f in FIELD_NAMES},
                 differences={f: [d[f] for d in differences] for f in FIELD_NAMES},
                 orders={f: orders([d[f] for d in differences], [2.0] * (len(differences) - 1)) for f in FIELD_NAMES})
@@ -91,19 +99,23 @@ def time_study(kind, dim, cells, steps_list, comm, solver="block"):
 def markdown(results, machine, command):
     lines = [f"Machine: {machine}. Command: `{command}`.",
              "Design orders (P2/P1 Taylor-Hood, implicit midpoint): labels 3, velocities 2 (no viscosity in either "
-             "phase: no elliptic gain for the velocities), mu 2, time 2.", ""]
+             "phase: no elliptic gain for the velocities), mu 2, time 2.",
+             "The multiplier sits at t_end - dt/2, so the differences of successive dt runs carry the O(dt) shift of "
+             "its time: its dt column measures that shift, not the scheme's order.", ""]
     for r in results:
         if r["study"] == "failed":
             lines += [f"### {r['kind']}, {r['dim']}D: a study failed: {r['failure']}", ""]
         elif r["study"] == "h":
-            lines += [f"### {r['kind']}, {r['dim']}D, mesh levels {r['levels']} ({r['unknowns']} unknowns)", "",
+            lines += [f"### {r['kind']}, {r['dim']}D, mesh levels {r['levels']} ({r['unknowns']} unknowns), "
+                      f"label amplitude {r.get('amplitude', 0.08)}", "",
                       "| field | L2 errors | observed orders | block vs MUMPS (max rel. difference) |", "|---|---|---|---|"]
             for f in FIELD_NAMES:
                 lines.append(f"| {f} | " + ", ".join(f"{e:.2e}" for e in r["errors"][f]) + " | "
                              + ", ".join(f"{o:.2f}" for o in r["orders"][f]) + f" | {r['block_vs_mumps_relative'][f]:.1e} |")
             lines += ["", "Krylov iterations per Newton step (mean): " + ", ".join(f"{k:.1f}" for k in r["krylov_mean"]), ""]
         else:
-            lines += [f"### {r['kind']}, {r['dim']}D, {r['cells']} cells, dt = {r['dt']} ({r.get('solver', 'block')})", "",
+            lines += [f"### {r['kind']}, {r['dim']}D, {r['cells']} cells, dt = {r['dt']} ({r.get('solver', 'block')}), "
+                      f"label amplitude {r.get('amplitude', 0.08)}", "",
                       "| field | L2 errors vs exact | successive differences | observed orders |", "|---|---|---|---|"]
             for f in FIELD_NAMES:
                 lines.append(f"| {f} | " + ", ".join(f"{e:.2e}" for e in r["errors"][f]) + " | "
@@ -118,6 +130,7 @@ def main():
     parser.add_argument("--quick", action="store_true")
     parser.add_argument("--kinds", nargs="+", choices=KINDS, default=list(KINDS))
     parser.add_argument("--dims", nargs="+", type=int, choices=(2, 3), default=[2, 3])
+    parser.add_argument("--studies", nargs="+", choices=("h", "dt"), default=["h", "dt"])
     parser.add_argument("--merge", nargs="+", type=Path, help="join these result files into --output")
     parser.add_argument("--time-solver", choices=("block", "mumps"), default="block",
                         help="linear solver of the dt study (the compressible model's block preconditioner lacks the "
@@ -140,8 +153,9 @@ def main():
     results = []
     for kind in args.kinds:
         for dim in args.dims:
-            for study in (lambda: space_study(kind, dim, levels[dim], comm),
-                          lambda: time_study(kind, dim, time_cells[dim], steps[dim], comm, args.time_solver)):
+            studies = {"h": lambda: space_study(kind, dim, levels[dim], comm),
+                       "dt": lambda: time_study(kind, dim, time_cells[dim], steps[dim], comm, args.time_solver)}
+            for study in (studies[name] for name in args.studies):
                 try:
                     results.append(study())
                 except SolverError as error:  # kept with the reason; the other studies go on
