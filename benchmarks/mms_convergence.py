@@ -69,8 +69,11 @@ def space_study(kind, dim, levels, comm):
                   + ", ".join(f"{k} {v:.2e}" for k, v in run.errors.items())
                   + f", Krylov {sum(run.linear_iterations) / len(run.linear_iterations):.1f}, "
                   f"{time.perf_counter() - start:.0f} s", flush=True)
-    direct = run_manufactured(config(kind, dim, 0.0025, 4, "mumps"), levels[0], 4, solution, comm)
-    difference = difference_norms(runs[0], direct)
+    compared = levels[0] if dim == 2 or levels[0] <= 3 else 3  # 3D MUMPS is slow beyond a few thousand unknowns
+    block_run = runs[0] if compared == levels[0] else run_manufactured(config(kind, dim, 0.0025, 4, "block"), compared,
+                                                                         4, solution, comm)
+    direct = run_manufactured(config(kind, dim, 0.0025, 4, "mumps"), compared, 4, solution, comm)
+    difference = difference_norms(block_run, direct)
     scale = {name: float(abs(direct.fields[name]).max(initial=0.0)) for name in FIELD_NAMES}
     ratios = [b / a for a, b in zip(levels, levels[1:])]
     return dict(kind=kind, dim=dim, study="h", amplitude=solution.amplitude, levels=levels, unknowns=[r.unknowns for r in runs],
@@ -131,6 +134,7 @@ def main():
     parser.add_argument("--kinds", nargs="+", choices=KINDS, default=list(KINDS))
     parser.add_argument("--dims", nargs="+", type=int, choices=(2, 3), default=[2, 3])
     parser.add_argument("--studies", nargs="+", choices=("h", "dt"), default=["h", "dt"])
+    parser.add_argument("--levels-3d", nargs=3, type=int, help="the three 3D mesh levels (default 3 6 9)")
     parser.add_argument("--merge", nargs="+", type=Path, help="join these result files into --output")
     parser.add_argument("--time-solver", choices=("block", "mumps"), default="block",
                         help="linear solver of the dt study (the compressible model's block preconditioner lacks the "
@@ -147,6 +151,8 @@ def main():
         write_text(args.output.with_suffix(".md"), markdown(results, machine, command + " (one run per model, merged)"))
         return
     levels = {2: [4, 8, 16], 3: [2, 3, 4]} if args.quick else {2: [16, 32, 64], 3: [3, 6, 9]}
+    if args.levels_3d:
+        levels[3] = args.levels_3d
     time_cells = {2: 8, 3: 3} if args.quick else {2: 16, 3: 4}
     # 3D: the coarse cube leaves 0 < g < 1 at dt = 0.04 with omega = 8, so it starts at 0.02
     steps = {2: [4, 8, 16] if args.quick else [4, 8, 16, 32], 3: [8, 16, 32]}
