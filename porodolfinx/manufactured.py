@@ -108,7 +108,7 @@ class ManufacturedForcing:
         self.x = ufl.SpatialCoordinate(msh)
         self.t_mid = fem.Constant(msh, PETSc.ScalarType(0.0))
         self.t_new = fem.Constant(msh, PETSc.ScalarType(0.0))
-        self._boundary_values = []  # (function, expression) refreshed by update()
+        self._boundary_values = {}  # field -> (function, expression), shared by every call, refreshed by update()
 
     def residual(self, model, tests):
         """The source: the weak form of the exact fields over the step."""
@@ -127,20 +127,22 @@ class ManufacturedForcing:
         mid = self.solution.fields(self.x, self.t_mid)
         bcs = []
         for i in range(len(FIELD_NAMES) if doubly else len(FIELD_NAMES) - 1):
-            collapsed, _ = W.sub(i).collapse()
-            value = fem.Function(collapsed)
-            exact = mid.lam if i == 4 else end[i]
-            expression = fem.Expression(exact, collapsed.element.interpolation_points())
-            value.interpolate(expression)
-            self._boundary_values.append((value, expression))
-            dofs = fem.locate_dofs_topological((W.sub(i), collapsed), tdim - 1, facets)
+            if i not in self._boundary_values:  # the stepper asks twice (its W and the constrained space)
+                collapsed, _ = W.sub(i).collapse()
+                value = fem.Function(collapsed)
+                exact = mid.lam if i == 4 else end[i]
+                expression = fem.Expression(exact, collapsed.element.interpolation_points())
+                value.interpolate(expression)
+                self._boundary_values[i] = (value, expression)
+            value = self._boundary_values[i][0]
+            dofs = fem.locate_dofs_topological((W.sub(i), value.function_space), tdim - 1, facets)
             bcs.append(fem.dirichletbc(value, dofs, space.sub(i)))
         return bcs
 
     def update(self, t_old: float, t_new: float) -> None:
         self.t_mid.value = 0.5 * (t_old + t_new)
         self.t_new.value = t_new
-        for value, expression in self._boundary_values:
+        for value, expression in self._boundary_values.values():
             value.interpolate(expression)
 
 

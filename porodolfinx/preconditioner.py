@@ -195,6 +195,7 @@ class BlockPreconditioner:
         self.screened_form = fem.form(self._screened_form(model, w, w_old, V)) if self.doubly else None
         self.index_sets = self._index_sets(stepper)
         self.failure = ""  # set by an inner solve that failed
+        self.split_solvers = {}  # name -> KSP, once configure() has defined the splits
 
     # -- forms ---------------------------------------------------------------------------
     @staticmethod
@@ -231,7 +232,7 @@ class BlockPreconditioner:
             # not and did worse than leaving it out (see the module docstring)
             form += ufl.replace(J, {trial: self._components(dim, (None, None, None, None, d_lam)),
                                     test: self._components(dim, (None, None, None, None, q))})
-        if self.doubly:
+        else:
             c0, _, _ = self._schur_coefficients(model, mid)
             form += c0 * ufl.inner(ufl.grad(d_lam), ufl.grad(q)) * model.dx
         return form
@@ -311,7 +312,7 @@ class BlockPreconditioner:
         """Raise :class:`InnerSolveError` if a split's own solve failed. (PETSc lets a split
         that stops at its iteration limit pass; an iterative split configured by the user
         must reach its tolerance.)"""
-        for ksp in getattr(self, "split_solvers", {}).values():
+        for ksp in self.split_solvers.values():
             _check_inner(ksp, self)
 
     def _nodal_velocity_order(self, stepper):
