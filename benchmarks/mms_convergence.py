@@ -24,6 +24,8 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
@@ -47,6 +49,24 @@ def config(kind: str, dim: int, dt: float, steps: int, solver: str) -> Config:
 
 def orders(values: list[float], ratios: list[float]) -> list[float]:
     return [math.log(a / b) / math.log(r) for a, b, r in zip(values, values[1:], ratios)]
+
+
+DESIGN_ORDERS = {"xi": 3, "phi": 3, "u_f": 2, "u_s": 2, "lam": 2}
+
+
+def two_term_misfits(levels: list[int], errors: list[float], order: int) -> dict[str, float]:
+    """Largest relative misfit of e = a h^q + b h^(q+1) (the design order q with a
+    higher-order correction: observed orders that drift towards q) and of
+    e = a h^q + b h^(q-1) (a lower-order term that would take over: orders that drift away
+    from q), each fitted by least squares in the relative error to four or more levels."""
+    h, e = np.reciprocal(np.asarray(levels, float)), np.asarray(errors)
+
+    def misfit(exponents):
+        basis = np.column_stack([h ** k for k in exponents])
+        coefficients = np.linalg.lstsq(basis / e[:, None], np.ones_like(e), rcond=None)[0]
+        return float(np.max(np.abs(basis @ coefficients / e - 1.0)))
+
+    return {"design": misfit((order, order + 1)), "lower": misfit((order, order - 1))}
 
 
 # label amplitudes that keep the exact fields in range (0 < g < 1, det grad X > 0): the
@@ -76,9 +96,11 @@ def space_study(kind, dim, levels, comm):
     difference = difference_norms(block_run, direct)
     scale = {name: float(abs(direct.fields[name]).max(initial=0.0)) for name in FIELD_NAMES}
     ratios = [b / a for a, b in zip(levels, levels[1:])]
-    return dict(kind=kind, dim=dim, study="h", amplitude=solution.amplitude, levels=levels, unknowns=[r.unknowns for r in runs],
-                errors={f: [r.errors[f] for r in runs] for f in FIELD_NAMES},
-                orders={f: orders([r.errors[f] for r in runs], ratios) for f in FIELD_NAMES},
+    errors = {f: [r.errors[f] for r in runs] for f in FIELD_NAMES}
+    misfits = ({f: two_term_misfits(levels, errors[f], DESIGN_ORDERS[f]) for f in FIELD_NAMES}
+               if len(levels) >= 4 else None)
+    return dict(kind=kind, dim=dim, study="h", ranks=comm.size, amplitude=solution.amplitude, levels=levels, unknowns=[r.unknowns for r in runs],
+                errors=errors, orders={f: orders(errors[f], ratios) for f in FIELD_NAMES}, two_term_misfits=misfits,
                 krylov_mean=[sum(r.linear_iterations) / len(r.linear_iterations) for r in runs],
                 block_vs_mumps_relative={f: difference[f] / max(scale[f], 1e-300) for f in FIELD_NAMES})
 
@@ -93,10 +115,14 @@ def time_study(kind, dim, cells, steps_list, comm, solver="block"):
             print(f"{kind} {dim}D dt: {t_end / steps:g}, " + ", ".join(f"{k} {v:.2e}" for k, v in runs[-1].errors.items()),
                   flush=True)
     differences = [difference_norms(a, b) for a, b in zip(runs, runs[1:])]
-    return dict(kind=kind, dim=dim, study="dt", amplitude=solution.amplitude, cells=cells, solver=solver, dt=[t_end / s for s in steps_list],
+    return dict(kind=kind, dim=dim, study="dt", ranks=comm.size, amplitude=solution.amplitude, cells=cells, solver=solver, dt=[t_end / s for s in steps_list],
                 errors={f: [r.errors[f] for r in runs] for f in FIELD_NAMES},
                 differences={f: [d[f] for d in differences] for f in FIELD_NAMES},
                 orders={f: orders([d[f] for d in differences], [2.0] * (len(differences) - 1)) for f in FIELD_NAMES})
+
+
+def ranks(record) -> str:
+    return f", {record['ranks']} rank(s)" if "ranks" in record else ""
 
 
 def markdown(results, machine, command):
@@ -109,16 +135,21 @@ def markdown(results, machine, command):
         if r["study"] == "failed":
             lines += [f"### {r['kind']}, {r['dim']}D: a study failed: {r['failure']}", ""]
         elif r["study"] == "h":
+            fits = r.get("two_term_misfits")
             lines += [f"### {r['kind']}, {r['dim']}D, mesh levels {r['levels']} ({r['unknowns']} unknowns), "
-                      f"label amplitude {r.get('amplitude', 0.08)}", "",
-                      "| field | L2 errors | observed orders | block vs MUMPS (max rel. difference) |", "|---|---|---|---|"]
+                      f"label amplitude {r.get('amplitude', 0.08)}{ranks(r)}", "",
+                      "| field | L2 errors | observed orders | "
+                      + ("misfit of a h^q + b h^(q+1) / of a h^q + b h^(q-1), q the design order | " if fits else "")
+                      + "block vs MUMPS (max rel. difference) |", "|---|---|---|" + ("---|" if fits else "") + "---|"]
             for f in FIELD_NAMES:
                 lines.append(f"| {f} | " + ", ".join(f"{e:.2e}" for e in r["errors"][f]) + " | "
-                             + ", ".join(f"{o:.2f}" for o in r["orders"][f]) + f" | {r['block_vs_mumps_relative'][f]:.1e} |")
+                             + ", ".join(f"{o:.2f}" for o in r["orders"][f]) + " | "
+                             + (f"{fits[f]['design']:.1%} / {fits[f]['lower']:.1%} | " if fits else "")
+                             + f"{r['block_vs_mumps_relative'][f]:.1e} |")
             lines += ["", "Krylov iterations per Newton step (mean): " + ", ".join(f"{k:.1f}" for k in r["krylov_mean"]), ""]
         else:
             lines += [f"### {r['kind']}, {r['dim']}D, {r['cells']} cells, dt = {r['dt']} ({r.get('solver', 'block')}), "
-                      f"label amplitude {r.get('amplitude', 0.08)}", "",
+                      f"label amplitude {r.get('amplitude', 0.08)}{ranks(r)}", "",
                       "| field | L2 errors vs exact | successive differences | observed orders |", "|---|---|---|---|"]
             for f in FIELD_NAMES:
                 lines.append(f"| {f} | " + ", ".join(f"{e:.2e}" for e in r["errors"][f]) + " | "
@@ -134,7 +165,10 @@ def main():
     parser.add_argument("--kinds", nargs="+", choices=KINDS, default=list(KINDS))
     parser.add_argument("--dims", nargs="+", type=int, choices=(2, 3), default=[2, 3])
     parser.add_argument("--studies", nargs="+", choices=("h", "dt"), default=["h", "dt"])
-    parser.add_argument("--levels-3d", nargs=3, type=int, help="the three 3D mesh levels (default 3 6 9)")
+    parser.add_argument("--levels-3d", nargs="+", type=int,
+                        help="3D mesh levels, at least three, increasing (default 3 6 9); from four on, the "
+                             "record also says how well the design order with a higher- or a lower-order "
+                             "correction fits each field's errors")
     parser.add_argument("--merge", nargs="+", type=Path, help="join these result files into --output")
     parser.add_argument("--time-solver", choices=("block", "mumps"), default="block",
                         help="linear solver of the dt study (the compressible model's block preconditioner lacks the "
@@ -142,7 +176,7 @@ def main():
     parser.add_argument("--output", type=Path, default=REPO / "benchmarks" / "results" / "mms_convergence.json")
     args = parser.parse_args()
     comm = MPI.COMM_WORLD
-    machine = f"{platform.node()} ({platform.machine()}), {comm.size} rank(s)"
+    machine = f"{platform.node()} ({platform.machine()})" + ("" if args.merge else f", {comm.size} rank(s)")
     command = "/usr/bin/python3 benchmarks/mms_convergence.py" + (" --quick" if args.quick else "")
     if args.merge:
         results = [r for path in args.merge for r in json.loads(path.read_text())]
@@ -152,6 +186,9 @@ def main():
         return
     levels = {2: [4, 8, 16], 3: [2, 3, 4]} if args.quick else {2: [16, 32, 64], 3: [3, 6, 9]}
     if args.levels_3d:
+        if len(args.levels_3d) < 3 or sorted(set(args.levels_3d)) != args.levels_3d or args.levels_3d[0] < 2:
+            parser.error(f"--levels-3d {' '.join(map(str, args.levels_3d))}: give at least three increasing "
+                         "levels of 2 cells or more")
         levels[3] = args.levels_3d
     time_cells = {2: 8, 3: 3} if args.quick else {2: 16, 3: 4}
     # 3D: the coarse cube leaves 0 < g < 1 at dt = 0.04 with omega = 8, so it starts at 0.02

@@ -9,10 +9,12 @@ are in units of the elastic wave time L sqrt(rho/alpha) = 1. Every case runs in 
 process (``mpirun -n RANKS``), so that the peak resident memory is that case's own.
 
     /usr/bin/python3 benchmarks/preconditioner.py [--quick] [--output FILE.json]
+        [--repeat N] [--sweeps h dt K g0] [--solvers block mumps] [--levels ...]
 
-writes a list of records (one per run) to FILE.json and a summary table next to it
+writes a list of records (one per case) to FILE.json and a summary table next to it
 (FILE.md). The full study takes about 45 minutes on 2 cores; --quick (small 2D and 3D
-sweeps) about 5.
+sweeps) about 5. Timings on a shared VM vary between runs: --repeat N runs every case N
+times and keeps the fastest (the times of all runs stay in the record).
 """
 
 from __future__ import annotations
@@ -35,6 +37,14 @@ BASE = dict(dt=1e-2, K=1.0, g0=0.5)
 MUSCLE = {"kind": "patch", "S0": 0.3, "W": 0.25, "T": 1.0}
 
 
+def blas_library() -> str:
+    """The file behind libblas.so.3 in this process (Debian's alternatives pick it)."""
+    with open("/proc/self/maps") as maps:
+        names = {line.split()[-1] for line in maps if "/" in line}
+    paths = {path for path in names if path.rsplit("/", 1)[-1].startswith(("libblas", "libopenblas", "libmkl"))}
+    return ", ".join(sorted(os.path.realpath(path) for path in paths)) or "unknown"
+
+
 def run_case(spec: dict) -> dict:
     """One run in this process: the record (rank 0) or None."""
     from mpi4py import MPI
@@ -54,6 +64,8 @@ def run_case(spec: dict) -> dict:
         "solver": {"linear_solver": spec["solver"], "atol": 1e-8, "rtol": 1e-10, "max_iterations": 12}}, Config)
     # every Krylov solve to 1e-8 relative, without the default floor at 1% of the Newton tolerance
     PETSc.Options().setValue(cfg.solver.prefix + "newton_ksp_atol", 0.0)
+    for key, value in spec.get("petsc_options", {}).items():  # more options of the Newton solver
+        PETSc.Options().setValue(cfg.solver.prefix + "newton_" + key, value)
     start = time.perf_counter()
     stepper = interval_stepper(cfg, comm)
     setup = time.perf_counter() - start
@@ -73,14 +85,14 @@ def run_case(spec: dict) -> dict:
                   linear_s_per_step=comm.allreduce(stepper.seconds["linear"], op=MPI.MAX) / steps,
                   assembly_s_per_step=comm.allreduce(stepper.seconds["assembly"], op=MPI.MAX) / steps,
                   peak_rss_mb=comm.allreduce(rss, op=MPI.SUM), peak_rss_mb_per_rank=comm.allreduce(rss, op=MPI.MAX),
-                  failure=failure)
+                  blas=blas_library(), failure=failure)
     return record if comm.rank == 0 else None
 
 
-def launch(spec: dict, timeout: float) -> dict:
-    """``spec`` in a fresh process on ``spec['ranks']`` ranks."""
+def launch(spec: dict, timeout: float, environment: dict | None = None) -> dict:
+    """``spec`` in a fresh process on ``spec['ranks']`` ranks, with ``environment`` added."""
     env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
-               PYTHONPATH=str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+               PYTHONPATH=str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", ""), **(environment or {}))
     command = ["mpirun", "-n", str(spec["ranks"]), sys.executable, __file__, "--case", json.dumps(spec)]
     try:
         done = subprocess.run(command, capture_output=True, text=True, timeout=timeout, env=env)
@@ -90,8 +102,11 @@ def launch(spec: dict, timeout: float) -> dict:
         if line.startswith("RECORD "):
             return json.loads(line[len("RECORD "):])
     lines = (done.stderr + done.stdout).strip().splitlines()
-    errors = [line for line in lines if "Error" in line] or lines[-1:] or [f"exit status {done.returncode}"]
-    return dict(spec, failure=errors[-1][:300])
+    # a Python error, else mpirun's word on a rank that died (e.g. "exited on signal 9 (Killed)":
+    # the kernel's out-of-memory killer), else the last line
+    errors = ([line for line in lines if "Error" in line] or [line for line in lines if "on signal" in line]
+              or [line for line in lines if line.strip("- ")][-1:] or [f"exit status {done.returncode}"])
+    return dict(spec, failure=errors[-1].strip()[:300])
 
 
 def study(quick: bool) -> list[dict]:
@@ -137,12 +152,19 @@ def summary(records: list[dict], machine: str, command: str) -> str:
              "| dim | level | unknowns | dt | K | g0 | solver | ranks | Newton | Krylov mean | Krylov max "
              "| setup s | step s | linear s/step | assembly s/step | peak RSS MB | failure |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    if any("runs" in r for r in records):
+        lines[0] += (" Each case ran several times; its record is the run with the least linear time, the "
+                     "last column lists the linear time of every run.")
+        lines[2] += " linear s/step of each run |"
+        lines[3] += "---|"
     for r in records:
+        runs = (" " + ", ".join(f"{t:.2f}" for t in r.get("linear_s_per_step_runs", [])) + " |"
+                if any("runs" in r for r in records) else "")
         lines.append(f"| {r['dim']} | {r['level']} | {r.get('unknowns', '')} | {r['dt']:g} | {r['K']:g} | {r['g0']:g} "
                      f"| {r['solver']} | {r['ranks']} | {r.get('newton_steps', '')} | {r.get('krylov_its_mean', 0):.1f} "
                      f"| {r.get('krylov_its_max', '')} | {r.get('setup_s', 0):.1f} | {r.get('solve_s_per_step', 0):.2f} "
                      f"| {r.get('linear_s_per_step', 0):.2f} | {r.get('assembly_s_per_step', 0):.2f} "
-                     f"| {r.get('peak_rss_mb', 0):.0f} | {r.get('failure', '')[:80]} |")
+                     f"| {r.get('peak_rss_mb', 0):.0f} | {r.get('failure', '')[:80]} |" + runs)
     lines += ["", "Targets (block solver):", ""]
     block = [r for r in ok if r["solver"] == "block"]
     if block:
@@ -152,8 +174,9 @@ def summary(records: list[dict], machine: str, command: str) -> str:
         for ranks in (1, 2):
             h = sorted((r for r in block if r["dim"] == dim and r["ranks"] == ranks and r["sweep"] == "h"),
                        key=lambda r: r["unknowns"])
-            if len(h) >= 2:
-                its = [r["krylov_its_mean"] for r in h]
+            if len(h) >= 2:  # counts on 2 ranks vary by about 1 between runs (parallel round-off): their mean
+                its = [sum(r.get("krylov_its_mean_runs") or [r["krylov_its_mean"]])
+                       / len(r.get("krylov_its_mean_runs") or [1]) for r in h]
                 per_unknown = [r["linear_s_per_step"] / r["unknowns"] for r in h]
                 lines.append(f"- {dim}D, {ranks} rank(s), refinement: Krylov growth "
                              + ", ".join(f"{g:.2f}x" for g in _growth(its)) + " (target <= 1.2x); linear time per "
@@ -205,7 +228,11 @@ def render(path: Path) -> None:
 
     records = json.loads(path.read_text())
     machine = f"{platform.node()} ({platform.machine()}, {os.cpu_count()} cores)"
-    write_text(path.with_suffix(".md"), summary(records, machine, "/usr/bin/python3 benchmarks/preconditioner.py"))
+    command = "/usr/bin/python3 benchmarks/preconditioner.py"
+    previous = path.with_suffix(".md")
+    if previous.exists() and "Command: `" in previous.read_text():  # keep the command that made the records
+        command = previous.read_text().split("Command: `", 1)[1].split("`", 1)[0]
+    write_text(path.with_suffix(".md"), summary(records, machine, command))
 
 
 def main():
@@ -215,6 +242,12 @@ def main():
     parser.add_argument("--timeout", type=float, default=3600.0, help="seconds per run before it counts as failed")
     parser.add_argument("--case", help=argparse.SUPPRESS)  # internal: run one case in this process
     parser.add_argument("--render", action="store_true", help="only rewrite FILE.md from the records in --output")
+    parser.add_argument("--repeat", type=int, default=1,
+                        help="runs per case; the record is the one with the least linear time, and the times of "
+                             "all runs are kept (this VM's timings vary by up to 30%% between runs)")
+    parser.add_argument("--sweeps", nargs="+", choices=("h", "dt", "K", "g0"), default=["h", "dt", "K", "g0"])
+    parser.add_argument("--solvers", nargs="+", choices=("block", "mumps"), default=["block", "mumps"])
+    parser.add_argument("--levels", nargs="+", type=int, help="only the cases on these mesh levels")
     args = parser.parse_args()
     if args.render:
         render(args.output)
@@ -226,12 +259,21 @@ def main():
         return
     from porodolfinx.io import write_text
 
-    cases = study(args.quick)
+    if args.repeat < 1:
+        parser.error(f"--repeat {args.repeat}: give 1 or more runs per case")
+    cases = [spec for spec in study(args.quick) if spec["sweep"] in args.sweeps and spec["solver"] in args.solvers
+             and (not args.levels or spec["level"] in args.levels)]
     records = []
     start = time.perf_counter()
     for i, spec in enumerate(cases, 1):
         limit = 600.0 if spec["solver"] == "mumps" and spec["dim"] == 3 and spec["level"] >= 10 else args.timeout
-        record = launch(spec, limit)
+        runs = [launch(spec, limit) for _ in range(args.repeat)]
+        finished = [run for run in runs if not run.get("failure")]
+        record = min(finished, key=lambda run: run["linear_s_per_step"]) if finished else runs[-1]
+        if args.repeat > 1:
+            record = dict(record, runs=len(runs), failed_runs=len(runs) - len(finished),
+                          **{f"{key}_runs": [run[key] for run in finished]
+                             for key in ("linear_s_per_step", "solve_s_per_step", "krylov_its_mean")})
         records.append(record)
         status = record.get("failure") or (f"{record['unknowns']} unknowns, Krylov {record['krylov_its_mean']:.1f} "
                                            f"mean, {record['linear_s_per_step']:.2f} s linear per step")
@@ -240,7 +282,11 @@ def main():
               flush=True)
         write_text(args.output, json.dumps(records, indent=1) + "\n")  # kept up to date: nothing lost on a stop
     machine = f"{platform.node()} ({platform.machine()}, {os.cpu_count()} cores)"
-    command = "/usr/bin/python3 benchmarks/preconditioner.py" + (" --quick" if args.quick else "")
+    command = "/usr/bin/python3 benchmarks/preconditioner.py" + (" --quick" if args.quick else "") + "".join(
+        f" --{name} {' '.join(map(str, value)) if isinstance(value, list) else value}"
+        for name, value, default in (("repeat", args.repeat, 1), ("sweeps", args.sweeps, ["h", "dt", "K", "g0"]),
+                                     ("solvers", args.solvers, ["block", "mumps"]), ("levels", args.levels, None))
+        if value != default)
     write_text(args.output.with_suffix(".md"), summary(records, machine, command))
     if any(math.isnan(r.get("krylov_its_mean", 0.0)) for r in records):
         sys.exit(1)

@@ -25,8 +25,13 @@ from .forms import Fields, PorousModel
 from .preconditioner import BlockPreconditioner, InnerSolveError, block_options, reason_name
 
 FIELD_NAMES = ("xi", "phi", "u_f", "u_s", "lam")
-ROUND_OFF_RESIDUAL = 1e-12
-MUMPS_WORKSPACE_PERCENT = 200  # below this, a stalled Newton residual counts as converged
+ROUND_OFF_RESIDUAL = 1e-12  # below this, a stalled Newton residual counts as converged
+MUMPS_WORKSPACE_PERCENT = 200
+# MUMPS error codes (INFOG(1)) a Newton Jacobian can meet, from the MUMPS 5.5 users' guide
+MUMPS_ERRORS = {-8: "integer workspace too small", -9: "real workspace too small (ICNTL(14))",
+                -10: "numerically singular matrix", -11: "real workspace too small for the solve",
+                -13: "memory allocation failed", -19: "the memory limit ICNTL(23) is too small",
+                -20: "real workspace too small for the solve"}
 
 
 class SolverError(RuntimeError):
@@ -52,6 +57,23 @@ def petsc_options(cfg: Config) -> dict[str, str]:
         return block_options(cfg.solver.atol)
     return {}
 
+
+
+def mumps_failure(pc: PETSc.PC) -> str:
+    """Why a MUMPS factorisation failed ("" if ``pc`` is no MUMPS LU or did not fail)."""
+    if pc.getType() != "lu" or pc.getFactorSolverType() != "mumps":
+        return ""
+    factor = pc.getFactorMatrix()
+    code, detail = factor.getMumpsInfog(1), factor.getMumpsInfog(2)
+    if code >= 0:
+        return ""
+    text = f"; MUMPS INFOG(1) = {code}: {MUMPS_ERRORS.get(code, 'see the MUMPS users guide')}"
+    if code == -13:  # INFOG(2): the size it asked for, in entries, negative in millions
+        entries = -detail * 1e6 if detail < 0 else detail
+        text += f" (it asked for {entries:.3g} entries, {8 * entries / 1e9:.3g} GB of 8-byte reals)"
+    else:
+        text += f", INFOG(2) = {detail}"
+    return text
 
 
 def step_counts(cfg: Config) -> tuple[int, int]:
@@ -381,7 +403,8 @@ class TimeStepper:
             if reason < 0:
                 raise SolverError(f"Newton: linear solve failed at iteration {it}: KSP reason {reason_name(reason)} "
                                   f"after {self.ksp.getIterationNumber()} iterations (residual "
-                                  f"{self.ksp.getResidualNorm():.3e}, rtol {self.ksp.getTolerances()[0]:.1e})")
+                                  f"{self.ksp.getResidualNorm():.3e}, rtol {self.ksp.getTolerances()[0]:.1e})"
+                                  + mumps_failure(self.ksp.getPC()))
             linear_its += self.ksp.getIterationNumber()
             self.linear_iterations.append(self.ksp.getIterationNumber())
             self.dx_vec.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)

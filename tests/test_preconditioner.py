@@ -178,3 +178,19 @@ def test_sneeze_with_block_solver_matches_mumps(tmp_path_factory):
         block, direct = (np.asarray(runs[s].series[key]) for s in ("block", "mumps"))
         assert np.abs(block - direct).max() <= 1e-8 * np.abs(direct).max(), key
     assert all(runs[s].completed for s in runs)
+
+
+def test_failed_factorisation_names_the_mumps_error():
+    """A MUMPS factorisation that runs out of memory (here a 1 MB limit, ICNTL(23)) stops
+    Newton with MUMPS's own error code and meaning, and the last good state is kept."""
+    options = PETSc.Options()
+    key = "porodolfinx_newton_mat_mumps_icntl_23"
+    options.setValue(key, 1)
+    try:
+        stepper = interval_stepper(box_config("doubly_incompressible", 2, 8, "mumps"), COMM)
+        before = stepper.w.x.array.copy()
+        with pytest.raises(SolverError, match=r"DIVERGED_PC_FAILED .*MUMPS INFOG\(1\) = -19: the memory limit"):
+            stepper.step()
+        assert np.array_equal(stepper.w.x.array, before)
+    finally:
+        options.delValue(key)
