@@ -58,7 +58,6 @@ def petsc_options(cfg: Config) -> dict[str, str]:
     return {}
 
 
-
 def mumps_failure(pc: PETSc.PC) -> str:
     """Why a MUMPS factorisation failed ("" if ``pc`` is no MUMPS LU or did not fail)."""
     if pc.getType() != "lu" or pc.getFactorSolverType() != "mumps":
@@ -67,7 +66,8 @@ def mumps_failure(pc: PETSc.PC) -> str:
     code, detail = factor.getMumpsInfog(1), factor.getMumpsInfog(2)
     if code >= 0:
         return ""
-    text = f"; MUMPS INFOG(1) = {code}: {MUMPS_ERRORS.get(code, 'see the MUMPS users guide')}"
+    meaning = MUMPS_ERRORS.get(code, "see the MUMPS users' guide")
+    text = f"; MUMPS INFOG(1) = {code}: {meaning}"
     if code == -13:  # INFOG(2): the size it asked for, in entries, negative in millions
         entries = -detail * 1e6 if detail < 0 else detail
         text += f" (it asked for {entries:.3g} entries, {8 * entries / 1e9:.3g} GB of 8-byte reals)"

@@ -1,13 +1,14 @@
 """Helpers of the benchmark scripts that turn measurements into the reported numbers."""
 
+import os
 import sys
 
 import numpy as np
 import pytest
 
-from conftest import REPO
+from helpers import REPO
 
-sys.path.insert(0, str(REPO / "benchmarks"))
+sys.path.insert(0, os.path.join(REPO, "benchmarks"))
 from mms_convergence import two_term_misfits  # noqa: E402
 
 LEVELS = [6, 9, 12, 16]
