@@ -122,7 +122,7 @@ def study(quick: bool) -> list[dict]:
         sweep_level = {2: 16, 3: 4}
         values = dict(dt=[1e-4, 1e-3, 1e-2, 1e-1], K=[1e-2, 1.0, 1e2], g0=[0.2, 0.5, 0.9])
         # MUMPS on this 3D saddle point takes 27 s per step at 9k unknowns already (quick run):
-        # the 10-cell cube (97k) is tried on 2 ranks with a time limit, the 15-cell one not
+        # the 10-cell cube (112k) is tried on 2 ranks with a time limit, the 15-cell one not
         mumps_levels = {2: levels[2], 3: [6, 10]}
     steps = 2
     cases = []

@@ -19,8 +19,9 @@ free). With A = 0.08 the label gradient reaches 0.5, so det grad X varies by +-4
 every nonlinear term matters. The muscle stress (`[muscle]`, e.g. the patch) is part
 of the residual and so of the source.
 
-Design orders (Taylor-Hood P2/P1, implicit midpoint): L2 errors O(h^3) for the labels
-and velocities, O(h^2) for mu, O(dt^2) in time.
+Design orders (Taylor-Hood P2/P1, implicit midpoint): L2 errors O(h^3) for the labels,
+O(h^2) for the velocities (neither phase has viscosity: no elliptic gain) and for mu,
+O(dt^2) in time.
 """
 
 from __future__ import annotations
@@ -38,8 +39,16 @@ from .config import Config
 from .forms import Fields, Rates
 from .kinematics import identity
 from .materials import UniformMaterial
+from .timestepping import FIELD_NAMES, TimeStepper
 
-FIELD_NAMES = ("xi", "phi", "u_f", "u_s", "lam")
+
+def _interpolated(space, exact):
+    """A function on ``space`` interpolating the UFL expression ``exact``, and the compiled
+    expression (to interpolate again when its time changes)."""
+    expression = fem.Expression(exact, space.element.interpolation_points())
+    value = fem.Function(space)
+    value.interpolate(expression)
+    return value, expression
 
 
 @dataclasses.dataclass(frozen=True)
@@ -128,12 +137,7 @@ class ManufacturedForcing:
         bcs = []
         for i in range(len(FIELD_NAMES) if doubly else len(FIELD_NAMES) - 1):
             if i not in self._boundary_values:  # the stepper asks twice (its W and the constrained space)
-                collapsed, _ = W.sub(i).collapse()
-                value = fem.Function(collapsed)
-                exact = mid.lam if i == 4 else end[i]
-                expression = fem.Expression(exact, collapsed.element.interpolation_points())
-                value.interpolate(expression)
-                self._boundary_values[i] = (value, expression)
+                self._boundary_values[i] = _interpolated(W.sub(i).collapse()[0], mid.lam if i == 4 else end[i])
             value = self._boundary_values[i][0]
             dofs = fem.locate_dofs_topological((W.sub(i), value.function_space), tdim - 1, facets)
             bcs.append(fem.dirichletbc(value, dofs, space.sub(i)))
@@ -173,8 +177,6 @@ class ManufacturedRun:
 def run_manufactured(cfg: Config, cells: int, steps: int, solution: ManufacturedSolution | None = None,
                      comm: MPI.Comm = MPI.COMM_WORLD) -> ManufacturedRun:
     """``steps`` steps of ``cfg.time.dt`` from the exact state at t = 0, on :func:`box_mesh`."""
-    from .timestepping import TimeStepper
-
     solution = solution or ManufacturedSolution()
     msh = box_mesh(cfg.domain.dim, cells, comm)
     forcing = ManufacturedForcing(solution, msh)
@@ -183,9 +185,7 @@ def run_manufactured(cfg: Config, cells: int, steps: int, solution: Manufactured
     initial = solution.fields(x, fem.Constant(msh, PETSc.ScalarType(0.0))).values()
     for i, exact in enumerate(initial):
         collapsed, dofs = stepper.collapsed[i]
-        value = fem.Function(collapsed)
-        value.interpolate(fem.Expression(exact, collapsed.element.interpolation_points()))
-        stepper.w.x.array[np.asarray(dofs)] = value.x.array
+        stepper.w.x.array[np.asarray(dofs)] = _interpolated(collapsed, exact)[0].x.array
     stepper.w.x.scatter_forward()
     newton = []
     for _ in range(steps):

@@ -189,11 +189,15 @@ class BlockPreconditioner:
         model = stepper.model
         self.doubly = model.doubly
         self.splits = SPLITS_DOUBLY if self.doubly else SPLITS_COMPRESSIBLE
-        w, w_old = stepper.w, stepper.w_old
-        V = w.function_space
-        self.P_form = fem.form(self._preconditioner_form(model, w, w_old, V))
-        self.screened_form = fem.form(self._screened_form(model, w, w_old, V)) if self.doubly else None
-        self.index_sets = self._index_sets(stepper)
+        mid = Fields.of(stepper.w).midpoint(Fields.of(stepper.w_old))
+        schur = self._schur_coefficients(model, mid) if self.doubly else None
+        self.P_form = fem.form(self._preconditioner_form(model, stepper.jacobian, mid, schur))
+        self.screened_form = fem.form(self._screened_form(model, stepper.w.function_space, schur)) if self.doubly else None
+        self.local_rows = {split: stepper.owned_dofs(FIELDS_OF_SPLIT[split]) for split in self.splits}
+        start = stepper.W.dofmap.index_map.local_range[0] * stepper.W.dofmap.index_map_bs
+        # owned global rows of each split (sorted, as MPIAIJ sub-matrices need)
+        self.index_sets = {split: PETSc.IS().createGeneral((rows + start).astype(PETSc.IntType), comm=stepper.comm)
+                           for split, rows in self.local_rows.items()}
         self.failure = ""  # set by an inner solve that failed
         self.split_solvers = {}  # name -> KSP, once configure() has defined the splits
 
@@ -209,13 +213,12 @@ class BlockPreconditioner:
                 values += [part[i] for i in range(dim)] if size > 1 else [part]
         return ufl.as_vector(values)
 
-    def _preconditioner_form(self, model, w, w_old, V):
+    def _preconditioner_form(self, model, J, mid: Fields, schur):
+        """P from the stepper's Jacobian ``J`` (a UFL form) at the midpoint state ``mid``."""
         dim = model.dim
-        trial, test = ufl.TrialFunction(V), ufl.TestFunction(V)
-        J = ufl.derivative(model.residual(w, w_old), w, trial)
+        test, trial = sorted(J.arguments(), key=lambda argument: argument.number())
         d_xi, d_phi, d_uf, d_us, d_lam = ufl.split(trial)
         eta_s, eta_f, v_f, v_s, q = ufl.split(test)
-        mid = Fields.of(w).midpoint(Fields.of(w_old))
         dt = model.dt
         # the linearised label update of one step, with the transport of the increment left out
         xi_eliminated = -0.5 * dt * model.solid(mid).H * d_us
@@ -233,7 +236,7 @@ class BlockPreconditioner:
             form += ufl.replace(J, {trial: self._components(dim, (None, None, None, None, d_lam)),
                                     test: self._components(dim, (None, None, None, None, q))})
         else:
-            c0, _, _ = self._schur_coefficients(model, mid)
+            c0, _, _ = schur
             form += c0 * ufl.inner(ufl.grad(d_lam), ufl.grad(q)) * model.dx
         return form
 
@@ -252,31 +255,21 @@ class BlockPreconditioner:
         B = e * (a_f + kappa) * screening
         return c0, n0 / B, g**2 * e / B
 
-    def _screened_form(self, model, w, w_old, V):
-        mid = Fields.of(w).midpoint(Fields.of(w_old))
-        _, mass, laplace = self._schur_coefficients(model, mid)
+    @staticmethod
+    def _screened_form(model, V, schur):
+        _, mass, laplace = schur
         lam, q = ufl.TrialFunctions(V)[4], ufl.TestFunctions(V)[4]
         return (mass * lam * q + laplace * ufl.inner(ufl.grad(lam), ufl.grad(q))) * model.dx
 
-    # -- index sets ----------------------------------------------------------------------
-    def _index_sets(self, stepper) -> dict[str, PETSc.IS]:
-        """Owned global rows of each split (sorted, as MPIAIJ sub-matrices need)."""
-        W = stepper.W
-        owned = W.dofmap.index_map.size_local * W.dofmap.index_map_bs
-        start = W.dofmap.index_map.local_range[0] * W.dofmap.index_map_bs
-        sets = {}
-        for split in self.splits:
-            local = np.concatenate([np.asarray(stepper.collapsed[i][1]) for i in FIELDS_OF_SPLIT[split]])
-            local = np.sort(local[local < owned])
-            sets[split] = PETSc.IS().createGeneral((local + start).astype(PETSc.IntType), comm=stepper.comm)
-        return sets
-
     # -- setup ---------------------------------------------------------------------------
     def create_matrices(self, assemble):
-        """Allocate P (and the screened Schur part) with ``assemble(form) -> Mat``."""
+        """P and the screened Schur part (its mu block), assembled at the current state by
+        ``assemble(form) -> Mat``."""
         self.P = assemble(self.P_form)
-        self.screened_full = assemble(self.screened_form) if self.doubly else None
-        self.screened = None
+        self.screened_full = self.screened = None
+        if self.doubly:
+            self.screened_full = assemble(self.screened_form)
+            self.screened = self.screened_full.createSubMatrix(self.index_sets["mu"], self.index_sets["mu"])
         return self.P
 
     def assemble(self, assemble_into):
@@ -285,10 +278,7 @@ class BlockPreconditioner:
         if self.doubly:
             assemble_into(self.screened_form, self.screened_full)
             is_mu = self.index_sets["mu"]
-            if self.screened is None:
-                self.screened = self.screened_full.createSubMatrix(is_mu, is_mu)
-            else:
-                self.screened_full.createSubMatrix(is_mu, is_mu, submat=self.screened)
+            self.screened_full.createSubMatrix(is_mu, is_mu, submat=self.screened)
 
     def configure(self, pc: PETSc.PC, prefix: str, user_set) -> None:
         """Define the splits on ``pc`` (type fieldsplit) and the Schur sum on the mu split
@@ -317,9 +307,8 @@ class BlockPreconditioner:
 
     def _nodal_velocity_order(self, stepper):
         """(row_order, column_map) of :class:`NodalVelocity`: u_f and u_s nodes paired by coordinates."""
-        W = stepper.W
-        owned = W.dofmap.index_map.size_local * W.dofmap.index_map_bs
-        split_rows = self.index_sets["velocity"].getIndices() - W.dofmap.index_map.local_range[0]
+        owned = stepper.W.dofmap.index_map.size_local * stepper.W.dofmap.index_map_bs
+        split_rows = self.local_rows["velocity"]
         nodes = []
         for field in (2, 3):
             space, dofs = stepper.collapsed[field]

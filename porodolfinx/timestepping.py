@@ -138,7 +138,8 @@ class TimeStepper:
         if forcing is not None:
             residual -= forcing.residual(self.model, ufl.TestFunctions(V))
         self.F = fem.form(residual)
-        self.J = fem.form(ufl.derivative(residual, self.w, ufl.TrialFunction(V)))
+        self.jacobian = ufl.derivative(residual, self.w, ufl.TrialFunction(V))  # UFL, for the block preconditioner
+        self.J = fem.form(self.jacobian)
         self._compile_diagnostics()
         self._compile_guards()
 
@@ -149,7 +150,6 @@ class TimeStepper:
         if cfg.solver.linear_solver == "block":
             self.block = BlockPreconditioner(self)
             self.block.create_matrices(lambda form: dolfinx_mpc.assemble_matrix(form, self.mpc, bcs=self.bcs))
-            self.block.assemble(self._assemble_matrix)
         self.ksp = PETSc.KSP().create(self.comm)
         prefix = cfg.solver.prefix + "newton_"
         self.ksp.setOptionsPrefix(prefix)
@@ -164,7 +164,8 @@ class TimeStepper:
         self.ksp.setFromOptions()
         pc = self.ksp.getPC()
         if self.block is not None and pc.getType() == "fieldsplit":
-            self.block.configure(pc, prefix, lambda key: options.hasName(key) and defaults.get(key, 0) is None)
+            # set by the user: in the database, and not one of our defaults
+            self.block.configure(pc, prefix, lambda key: options.hasName(key) and defaults.get(key) is None)
             self.ksp.setUp()
             self.ksp.setUpOnBlocks()  # the sub-solvers read their options now, while ours are set
         for key, value in defaults.items():  # leave no options of ours in the global database
@@ -275,6 +276,12 @@ class TimeStepper:
             out.update(D_min=lo, D_max=hi, D_spread=hi - lo)
         return out
 
+    def owned_dofs(self, fields) -> np.ndarray:
+        """Local indices (in the mixed space, sorted) of the owned dofs of ``fields``."""
+        owned = self.W.dofmap.index_map.size_local * self.W.dofmap.index_map_bs
+        dofs = np.concatenate([np.asarray(self.collapsed[i][1]) for i in fields])
+        return np.sort(dofs[dofs < owned])
+
     def owned_values(self, field: int, component: int = 0) -> np.ndarray:
         """Owned dof values of one component of one field (no ghosts)."""
         _, dofs = self.collapsed[field]
@@ -337,9 +344,7 @@ class TimeStepper:
         left out: it is algebraic and lives at the step midpoint, so one step and two half
         steps place it at different times."""
         if not hasattr(self, "_differential_dofs"):
-            owned = self.W.dofmap.index_map.size_local * self.W.dofmap.index_map_bs
-            dofs = np.concatenate([np.asarray(self.collapsed[i][1]) for i in range(4)])
-            self._differential_dofs = np.sort(dofs[dofs < owned])
+            self._differential_dofs = self.owned_dofs(range(4))
         local = array[self._differential_dofs]
         return math.sqrt(self.comm.allreduce(float(np.dot(local, local)), op=MPI.SUM))
 
