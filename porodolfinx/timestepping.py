@@ -396,6 +396,8 @@ class TimeStepper:
                 self._factorised, refresh = True, False
                 self.jacobian_updates += 1
             start = time.perf_counter()
+            if self.block is not None:
+                self.block.failure = ""  # a retried step must not report an earlier inner failure
             try:
                 self.ksp.solve(self.b, self.dx_vec)
                 if self.block is not None:
