@@ -51,8 +51,8 @@ def run_case(spec: dict) -> dict:
     from petsc4py import PETSc
 
     from porodolfinx.config import Config, config_from_dict
-    from porodolfinx.interval import interval_stepper
-    from porodolfinx.timestepping import SolverError
+    from porodolfinx.driver import Driver
+    from porodolfinx.interval import PeriodicBox
 
     comm = MPI.COMM_WORLD
     dt, steps = spec["dt"], spec["steps"]
@@ -66,17 +66,11 @@ def run_case(spec: dict) -> dict:
     PETSc.Options().setValue(cfg.solver.prefix + "newton_ksp_atol", 0.0)
     for key, value in spec.get("petsc_options", {}).items():  # more options of the Newton solver
         PETSc.Options().setValue(cfg.solver.prefix + "newton_" + key, value)
-    start = time.perf_counter()
-    stepper = interval_stepper(cfg, comm)
-    setup = time.perf_counter() - start
-    newton, failure = 0, ""
-    start = time.perf_counter()
-    try:
-        for _ in range(steps):
-            newton += stepper.step().iterations
-    except SolverError as error:
-        failure = str(error)
-    wall = time.perf_counter() - start
+    result = Driver(PeriodicBox(cfg), comm, progress=False).run()
+    stepper = result.stepper
+    newton = result.newton_iterations
+    failure = "" if result.completed else result.message
+    setup, wall = result.seconds["setup"], result.seconds["steps"]
     its = stepper.linear_iterations
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     record = dict(spec, unknowns=stepper.W.dofmap.index_map.size_global, ranks=comm.size,

@@ -297,8 +297,10 @@ def _size_field(geo: SpongeGeometry, fibre_curves: dict, body: list[int], size_f
         gmsh.option.setNumber(f"Mesh.{option}", 0)
 
 
-def physical_groups(msh_file) -> set[tuple[int, int]]:
-    """(dim, id) of every physical group in a .msh file (serial; leaves gmsh's model as it was)."""
+def physical_groups(msh_file, dim: int) -> set[tuple[int, int]]:
+    """(dim, id) of every physical group in a .msh file of a ``dim``-dimensional mesh (serial;
+    leaves gmsh's model as it was). A file gmsh cannot read, or one without ``dim``-dimensional
+    cells (cut short after its nodes: gmsh reads that without complaint), is refused."""
     if gmsh is None:
         raise GeometryError("gmsh is not available (install python3-gmsh)")
     gmsh.initialize()
@@ -306,7 +308,13 @@ def physical_groups(msh_file) -> set[tuple[int, int]]:
     gmsh.model.add("probe")
     try:
         gmsh.merge(str(msh_file))
+        cells = sum(len(tags) for tags in gmsh.model.mesh.getElements(dim)[1])
+        if cells == 0:
+            raise GeometryError(f"[mesh] file = {str(msh_file)!r}: has no {dim}D cells (is the file cut short, or "
+                                f"of another dimension than [sponge] dim = {dim}?)")
         return set(gmsh.model.getPhysicalGroups())
+    except GeometryError:
+        raise
     except Exception as err:  # gmsh raises a bare Exception for unreadable files
         raise GeometryError(f"[mesh] file = {str(msh_file)!r}: gmsh cannot read it ({err})") from None
     finally:

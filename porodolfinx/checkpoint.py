@@ -3,8 +3,9 @@ half-written.
 
 Layout of ``DIR/checkpoint/``: ``state_<step>.npz`` (rank 0: every dof of the state with
 its field, component and coordinates), ``driver_<step>.npz`` (rank 0: the outputs so far)
-and ``meta.json`` (rank 0, written last): the step it belongs to, t, dt, the number of
-ranks, the global size and the resolved configuration. Every file is written under a
+and ``meta.json`` (rank 0, written last): the state layout version, the step it belongs
+to, t, dt, the number of ranks, the global size, the resolved configuration and the
+driver's own record (rows of the time series, step-integral totals, counters). Every file is written under a
 temporary name and renamed; meta.json is renamed only after the state, and older steps'
 files are removed after that, so a checkpoint is always complete. The implicit midpoint
 rule is a one-step scheme: the state at t_n is all it needs.
@@ -26,6 +27,10 @@ from .io import atomic_path
 
 SUBDIR = "checkpoint"
 META = "meta.json"
+# the version of what a checkpoint holds; a checkpoint of another version is refused
+LAYOUT = 2
+META_KEYS = ("layout", "step", "t", "dt", "ranks", "global_size", "config", "driver")
+STATE_KEYS = ("keys", "coords", "values")
 
 
 class CheckpointError(ConfigError):
@@ -72,30 +77,66 @@ def write_checkpoint(outdir, stepper, config_text: str, driver_arrays: dict, dri
     if comm.rank == 0:
         directory.mkdir(parents=True, exist_ok=True)
         keys, coords, values = (np.concatenate(part) for part in zip(*gathered))
-        _write_npz(directory / f"state_{step}.npz", keys=keys, coords=coords, values=values, t=stepper.t, step=step)
-        _write_npz(directory / f"driver_{step}.npz", **driver_arrays)
-        meta = dict(step=step, t=stepper.t, dt=float(stepper.dt.value), ranks=comm.size,
+        state, driver = _files(directory, step)
+        _write_npz(state, keys=keys, coords=coords, values=values, t=stepper.t, step=step)
+        _write_npz(driver, **driver_arrays)
+        meta = dict(layout=LAYOUT, step=step, t=stepper.t, dt=float(stepper.dt.value), ranks=comm.size,
                     global_size=stepper.w.vector.getSize(), config=config_text, driver=driver_scalars)
         with atomic_path(directory / META) as tmp:
             tmp.write_text(json.dumps(meta, indent=1))
         for old in directory.glob("*.npz"):
-            if old.name not in (f"state_{step}.npz", f"driver_{step}.npz"):
+            if old not in (state, driver):
                 old.unlink()
     comm.Barrier()
     return directory
 
 
+def _files(directory: Path, step) -> tuple[Path, Path]:
+    return directory / f"state_{step}.npz", directory / f"driver_{step}.npz"
+
+
+def _check_complete(restart, directory: Path, meta) -> str | None:
+    """Why the checkpoint in ``directory`` cannot be continued from (None if it can): another
+    layout, a missing or damaged file."""
+    where = f"--restart {restart}"
+    if not isinstance(meta, dict) or meta.get("layout") != LAYOUT:
+        layout = meta.get("layout", "none") if isinstance(meta, dict) else "none"
+        return (f"{where}: the checkpoint has state layout {layout}; this version of porodolfinx reads layout "
+                f"{LAYOUT} (continue it with the version that wrote it, or start afresh)")
+    missing = [key for key in META_KEYS if key not in meta]
+    if missing:
+        return f"{where}: {directory / META} lacks {', '.join(missing)}; the checkpoint is damaged"
+    state, driver = _files(directory, meta["step"])
+    for path, keys in ((state, STATE_KEYS), (driver, ())):
+        if not path.is_file():
+            return f"{where}: the checkpoint is partial: {path} is missing"
+        try:
+            with np.load(path) as data:
+                absent = [key for key in keys if key not in data.files]
+                for key in data.files:  # read every array: a truncated file fails here
+                    data[key]
+        except Exception as err:  # zipfile, numpy and OS errors of a damaged file
+            return f"{where}: {path} is damaged ({type(err).__name__}: {err})"
+        if absent:
+            return f"{where}: {path} lacks {', '.join(absent)}; the checkpoint is damaged"
+    return None
+
+
 def read_meta(outdir, comm) -> dict:
-    """The checkpoint's meta data (collective), or a :class:`CheckpointError`."""
+    """The checkpoint's meta data (collective), after checking that the checkpoint is complete
+    and of this layout; or a :class:`CheckpointError`."""
     meta, error = None, None
     if comm.rank == 0:
-        path = Path(outdir) / SUBDIR / META
+        directory = Path(outdir) / SUBDIR
+        path = directory / META
         try:
             meta = json.loads(path.read_text())
         except FileNotFoundError:
             error = f"--restart {outdir}: no checkpoint there ({path} does not exist)"
-        except json.JSONDecodeError as err:
-            error = f"--restart {outdir}: {path} is not valid JSON ({err})"
+        except (json.JSONDecodeError, UnicodeDecodeError) as err:
+            error = f"--restart {outdir}: {path} is not valid JSON ({err}); the checkpoint is damaged"
+        else:
+            error = _check_complete(outdir, directory, meta)
     meta, error = comm.bcast((meta, error), root=0)
     if error:
         raise CheckpointError(error)
@@ -105,16 +146,14 @@ def read_meta(outdir, comm) -> dict:
     return meta
 
 
-def check_same_config(meta: dict, cfg, restart, may_differ: tuple = ()) -> None:
-    """A restart continues the same run: the resolved configuration must equal the checkpoint's,
-    compared as TOML values (tuples are arrays there), except the (section, key) pairs in
-    ``may_differ``."""
+def check_same_config(meta: dict, config_text: str, restart, may_differ: tuple = ()) -> None:
+    """A restart continues the same run: the resolved configuration (TOML text) must equal the
+    checkpoint's, compared as TOML values (tuples are arrays there), except the (section, key)
+    pairs in ``may_differ``."""
     import tomllib
 
-    from .config import dumps_toml
-
     saved = tomllib.loads(meta["config"])
-    current = tomllib.loads(dumps_toml(cfg))
+    current = tomllib.loads(config_text)
     for section in sorted(set(saved) | set(current)):
         for key in sorted(set(saved.get(section, {})) | set(current.get(section, {}))):
             if (section, key) in may_differ:
@@ -135,7 +174,7 @@ def restore_checkpoint(outdir, stepper, meta: dict) -> dict:
                               f"configuration {stepper.w.vector.getSize()}")
     saved = None
     if comm.rank == 0:
-        with np.load(directory / f"state_{meta['step']}.npz") as data:
+        with np.load(_files(directory, meta["step"])[0]) as data:
             saved = (data["keys"], data["coords"], data["values"])
     saved_keys, saved_coords, saved_values = comm.bcast(saved, root=0)
     scale = max(1.0, float(np.abs(saved_coords).max()))
@@ -154,7 +193,7 @@ def restore_checkpoint(outdir, stepper, meta: dict) -> dict:
     stepper.set_dt(float(meta["dt"]))
     arrays = {}
     if comm.rank == 0:
-        with np.load(directory / f"driver_{meta['step']}.npz") as data:
+        with np.load(_files(directory, meta["step"])[1]) as data:
             arrays = {key: data[key] for key in data.files}
     return arrays
 

@@ -36,10 +36,12 @@ from mpi4py import MPI
 from petsc4py import PETSc
 
 from .config import Config
+from .driver import Driver
 from .forms import Fields, Rates
 from .kinematics import identity
 from .materials import UniformMaterial
-from .timestepping import FIELD_NAMES, TimeStepper
+from .scenario import Scenario, Schedule
+from .timestepping import FIELD_NAMES, SolverError, TimeStepper
 
 
 def _interpolated(space, exact):
@@ -174,36 +176,64 @@ class ManufacturedRun:
     fields: dict[str, np.ndarray]  # every dof of each field at the end (TimeStepper.gathered)
 
 
+class ManufacturedBox(Scenario):
+    """``steps`` steps of ``cfg.time.dt`` from the exact state at t = 0 on :func:`box_mesh`
+    with ``cells`` cells per side, forced by ``solution`` through ``forcing`` (a
+    :class:`ManufacturedForcing` or a subclass with another source): outputs at the start and
+    the end."""
+
+    label = "manufactured"
+
+    def __init__(self, cfg: Config, cells: int, steps: int, solution: ManufacturedSolution,
+                 forcing: type = None):
+        super().__init__(cfg)
+        self.cells, self.steps, self.solution = cells, steps, solution
+        self.forcing = forcing or ManufacturedForcing
+
+    def schedule(self) -> Schedule:
+        return Schedule(dt=self.cfg.time.dt, t_end=self.steps * self.cfg.time.dt, steps=self.steps,
+                        output_every=self.steps)
+
+    def build(self, comm):
+        msh = box_mesh(self.cfg.domain.dim, self.cells, comm)
+        stepper = self.stepper = TimeStepper(self.cfg, msh, forcing=self.forcing(self.solution, msh))
+        x = ufl.SpatialCoordinate(msh)
+        initial = self.solution.fields(x, fem.Constant(msh, PETSc.ScalarType(0.0))).values()
+        for i, exact in enumerate(initial):
+            collapsed, dofs = stepper.collapsed[i]
+            stepper.w.x.array[np.asarray(dofs)] = _interpolated(collapsed, exact)[0].x.array
+        stepper.w.x.scatter_forward()
+        return stepper
+
+    def errors(self) -> dict[str, float]:
+        """L2 errors of the final state (mu against its exact value at the last step's midpoint)."""
+        stepper, solution = self.stepper, self.solution
+        msh = stepper.msh
+        x = ufl.SpatialCoordinate(msh)
+        exact_end = solution.fields(x, fem.Constant(msh, PETSc.ScalarType(stepper.t)))
+        exact_mid = solution.fields(x, fem.Constant(msh, PETSc.ScalarType(stepper.t - 0.5 * self.cfg.time.dt)))
+        dx = ufl.dx(domain=msh, metadata={"quadrature_degree": 4 * self.cfg.fem.degree + 2})
+        errors = {}
+        for name, h, e in zip(FIELD_NAMES, Fields.of(stepper.w).values(), exact_end.values()):
+            if name == "lam":
+                e = exact_mid.lam
+            errors[name] = math.sqrt(stepper.integral(fem.form(ufl.inner(h - e, h - e) * dx)))
+        return errors
+
+
 def run_manufactured(cfg: Config, cells: int, steps: int, solution: ManufacturedSolution | None = None,
-                     comm: MPI.Comm = MPI.COMM_WORLD) -> ManufacturedRun:
-    """``steps`` steps of ``cfg.time.dt`` from the exact state at t = 0, on :func:`box_mesh`."""
-    solution = solution or ManufacturedSolution()
-    msh = box_mesh(cfg.domain.dim, cells, comm)
-    forcing = ManufacturedForcing(solution, msh)
-    stepper = TimeStepper(cfg, msh, forcing=forcing)
-    x = ufl.SpatialCoordinate(msh)
-    initial = solution.fields(x, fem.Constant(msh, PETSc.ScalarType(0.0))).values()
-    for i, exact in enumerate(initial):
-        collapsed, dofs = stepper.collapsed[i]
-        stepper.w.x.array[np.asarray(dofs)] = _interpolated(collapsed, exact)[0].x.array
-    stepper.w.x.scatter_forward()
-    newton = []
-    for _ in range(steps):
-        newton.append(stepper.step().iterations)
-    t_end = stepper.t
-    exact_end = solution.fields(x, fem.Constant(msh, PETSc.ScalarType(t_end)))
-    exact_mid = solution.fields(x, fem.Constant(msh, PETSc.ScalarType(t_end - 0.5 * cfg.time.dt)))
-    computed = Fields.of(stepper.w)
-    dx = ufl.dx(domain=msh, metadata={"quadrature_degree": 4 * cfg.fem.degree + 2})
-    errors = {}
-    for name, h, e in zip(FIELD_NAMES, computed.values(), exact_end.values()):
-        if name == "lam":
-            e = exact_mid.lam
-        errors[name] = math.sqrt(stepper.integral(fem.form(ufl.inner(h - e, h - e) * dx)))
+                     comm: MPI.Comm = MPI.COMM_WORLD, forcing: type = None) -> ManufacturedRun:
+    """Run :class:`ManufacturedBox`; raises :class:`porodolfinx.timestepping.SolverError` if it
+    stops early."""
+    scenario = ManufacturedBox(cfg, cells, steps, solution or ManufacturedSolution(), forcing)
+    result = Driver(scenario, comm, progress=False).run()
+    if not result.completed:
+        raise SolverError(result.message)
+    stepper = result.stepper
     fields = {name: stepper.gathered(i) for i, name in enumerate(FIELD_NAMES)}
     return ManufacturedRun(cells=cells, dt=cfg.time.dt, steps=steps, unknowns=stepper.W.dofmap.index_map.size_global,
-                           errors=errors, newton_iterations=newton, linear_iterations=list(stepper.linear_iterations),
-                           fields=fields)
+                           errors=scenario.errors(), newton_iterations=result.newton_per_step,
+                           linear_iterations=list(stepper.linear_iterations), fields=fields)
 
 
 def difference_norms(a: ManufacturedRun, b: ManufacturedRun) -> dict[str, float]:

@@ -210,13 +210,18 @@ def check_mesh_file(cfg: SneezeConfig) -> None:
 
     from geometry.sponge import Markers, physical_groups
 
+    from .config import ConfigError
+
     if not cfg.mesh.file:
         return
     error = None
     if MPI.COMM_WORLD.rank == 0:
-        groups = physical_groups(cfg.mesh.file)
-        markers = Markers()
         dim = cfg.sponge.dim
+        try:
+            groups = physical_groups(cfg.mesh.file, dim)
+        except ConfigError as err:  # unreadable: told on every rank below
+            groups, error = set(), str(err)
+        markers = Markers()
         required = {"body": (dim, markers.body), "bath": (dim, markers.bath)}
         required.update({name: (dim - 1, getattr(markers, name)) for name in ("substrate", "bath_walls", "bath_top",
                                                                            "osculum")})
@@ -225,12 +230,10 @@ def check_mesh_file(cfg: SneezeConfig) -> None:
         if cfg.protocol.osculum_amplitude > 0:
             required["osculum_fibres"] = (1, markers.osculum_fibres)
         missing = [f"{name} (dim {d}, id {tag})" for name, (d, tag) in required.items() if (d, tag) not in groups]
-        if missing:
+        if missing and error is None:
             fibres = any("fibres" in m for m in missing)
             what = "lacks the marker(s)" + (" (fibres the [protocol] drives)" if fibres else "")
             error = f"[mesh] file = {cfg.mesh.file!r}: {what} {', '.join(missing)}"
     error = MPI.COMM_WORLD.bcast(error, root=0)
     if error:
-        from .config import ConfigError
-
         raise ConfigError(error)

@@ -223,7 +223,7 @@ class TimeStepper:
         self._E = fem.form(m.energy_form(self.w))
         self._M_scale = fem.form(m.momentum_scale_form(self.w))
         self._rates = [fem.form(a) for a in m.rate_forms(self.w)]
-        self._rates_mid = [fem.form(a) for a in m.rate_forms(self.w, self.w_old)]
+        self.midpoint_rate_forms = [fem.form(a) for a in m.rate_forms(self.w, self.w_old)]  # (dissipation, muscle power)
 
     def _compile_guards(self):
         """det grad X (= 1/J) and g at the DG_k nodes of every cell, for :meth:`check_state`."""
@@ -308,7 +308,7 @@ class TimeStepper:
 
     def midpoint_rates(self) -> tuple[float, float]:
         """(dissipation, muscle power) at the midpoint of the last step."""
-        return tuple(self.integral(f) for f in self._rates_mid)
+        return tuple(self.integral(f) for f in self.midpoint_rate_forms)
 
     # -- state ---------------------------------------------------------------------
     def set_initial(self, field: int, values) -> None:
@@ -441,15 +441,20 @@ class AdaptiveStep:
     dt: float  # the step taken
     dt_next: float  # the proposed next step
     newton_iterations: int
-    work_dissipated: float
-    work_muscle: float
+    linear_iterations: int
+    increments: dict  # of the step integrals, over the two half steps
+    ends: dict  # the end rates the next step's trapezoid integrals start from
     rejected: int
 
 
-def adaptive_advance(stepper: TimeStepper, dt: float, dt_limit: float) -> AdaptiveStep:
+def adaptive_advance(stepper: TimeStepper, dt: float, dt_limit: float, measure=None, ends=None) -> AdaptiveStep:
     """One accepted step by step doubling (implicit midpoint is second order, so the
     Richardson estimate of the error of the two half steps is their difference from the
-    full step over 3). Raises :class:`SolverError` after ``max_retries`` rejections."""
+    full step over 3). Raises :class:`SolverError` after ``max_retries`` rejections.
+
+    ``measure(stepper, dt, ends) -> (increments, ends)`` (e.g.
+    :meth:`porodolfinx.diagnostics.StepIntegrals.increments`) is called after each half step,
+    starting from ``ends``; the accepted step returns the sum of the increments."""
     time_cfg = stepper.cfg.time
     start = stepper.snapshot()
     rejected = 0
@@ -463,10 +468,12 @@ def adaptive_advance(stepper: TimeStepper, dt: float, dt_limit: float) -> Adapti
             w_full = stepper.w.x.array.copy()
             stepper.restore(start)
             stepper.set_dt(0.5 * dt)
-            first = stepper.step()
-            rates_1 = stepper.midpoint_rates()
-            second = stepper.step()
-            rates_2 = stepper.midpoint_rates()
+            halves, carry, increments = [], ends, {}
+            for _half in range(2):
+                halves.append(stepper.step())
+                if measure is not None:
+                    part, carry = measure(stepper, 0.5 * dt, carry)
+                    increments = {k: increments.get(k, 0.0) + v for k, v in part.items()}
         except SolverError:
             stepper.restore(start)
             rejected += 1
@@ -477,11 +484,11 @@ def adaptive_advance(stepper: TimeStepper, dt: float, dt_limit: float) -> Adapti
         ratio = error / (time_cfg.tolerance * scale)
         factor = 0.9 * max(ratio, 1e-10) ** (-1.0 / 3.0)
         if ratio <= 1.0:
-            half = 0.5 * dt
+            reports = [full] + halves
             return AdaptiveStep(dt=dt, dt_next=dt * min(2.0, factor),
-                                newton_iterations=full.iterations + first.iterations + second.iterations,
-                                work_dissipated=half * (rates_1[0] + rates_2[0]),
-                                work_muscle=half * (rates_1[1] + rates_2[1]), rejected=rejected)
+                                newton_iterations=sum(r.iterations for r in reports),
+                                linear_iterations=sum(r.linear_iterations for r in reports),
+                                increments=increments, ends=carry, rejected=rejected)
         stepper.restore(start)
         rejected += 1
         dt *= max(0.2, factor)

@@ -1,0 +1,109 @@
+"""The sneeze's derived quantities: volumes, fluxes and the seepage out of the body.
+
+Volume bookkeeping (DESIGN.md section 5). With both constituents incompressible and the
+solid kept in the box, the mixture flux through the open top integrates to zero: a sponge
+does not raise the water level, the water it expels fills the room its body gave up. The
+checks are therefore: the solid volume int (1-g) is conserved; the sponge volume
+V = int chi(X) dx (chi the body indicator of the label) decreases by the water that leaves
+the body, whose rate is the seepage -int g (u_f - u_s) . grad chi_h dx through the moving
+body surface (chi_h: chi(X) in the multiplier's space); the consistent flux through the open
+top stays zero; and the water through the osculum section is recorded as the expelled volume.
+"""
+
+from __future__ import annotations
+
+import ufl
+from dolfinx import fem
+
+from .diagnostics import Column, StateValue, StepIntegral, integral
+from .forms import Fields
+
+# the label map is a bijection of the box (walls to walls), so int f(X) det grad X is exactly
+# int f; only the quadrature of the sharp material fields limits it. 3D: 20 would mean 1771
+# points per cell and a long JIT
+VOLUME_QUADRATURE_DEGREE = {2: 20, 3: 10}
+MM = 1e-3  # the length unit, m
+
+
+class SneezeDiagnostics:
+    """The compiled forms of the sneeze's diagnostics for ``stepper``, on the mesh ``sponge``
+    (:class:`geometry.sponge.SpongeMesh`), with the body indicator ``tissue(X)`` and the
+    multiplier's degree ``multiplier_degree``."""
+
+    def __init__(self, stepper, sponge, tissue, multiplier_degree: int):
+        self.stepper = stepper
+        model, msh = stepper.model, sponge.mesh
+        dx = model.dx
+        dx_volume = ufl.dx(domain=msh, metadata={"quadrature_degree": VOLUME_QUADRATURE_DEGREE[msh.geometry.dim]})
+        markers = sponge.markers
+        dS = ufl.Measure("dS", domain=msh, subdomain_data=sponge.facet_tags)
+        ds = ufl.Measure("ds", domain=msh, subdomain_data=sponge.facet_tags)
+        up = ufl.unit_vector(msh.geometry.dim - 1, msh.geometry.dim)
+        n = ufl.FacetNormal(msh)
+
+        state = Fields.of(stepper.w)
+        g = model.porosity(state)
+        chi = tissue(model.label(state))
+        self.volumes = {
+            "sponge_volume": fem.form(chi * dx_volume),
+            "solid_volume": fem.form((1 - g) * dx_volume),
+            "sponge_solid": fem.form(chi * (1 - g) * dx_volume),
+        }
+        # fluxes through the osculum section and the top's surface, at the step midpoint
+        mid = state.midpoint(Fields.of(stepper.w_old))
+        g_mid = model.porosity(mid)
+        self.osculum_flux = fem.form(ufl.avg(g_mid * ufl.dot(mid.u_f, up)) * dS(markers.osculum))
+        self.outflow_flux = fem.form(g_mid * ufl.dot(mid.u_f, n) * ds(markers.bath_top))
+        # seepage out of the body, -int g (u_f - u_s) . grad chi_h with chi_h the body indicator
+        # interpolated into the multiplier's space: the discrete constraint then holds for it exactly
+        # (int flux . grad chi_h = 0), and its rate is the body's volume rate up to chi - chi_h
+        Q = fem.FunctionSpace(msh, ("Lagrange", multiplier_degree))
+        self.body_h = fem.Function(Q)
+        self.body_expression = fem.Expression(chi, Q.element.interpolation_points())
+        self.seepage = fem.form(-g * ufl.dot(state.u_f - state.u_s, ufl.grad(self.body_h)) * dx)
+        # the consistent (variational) flux through the open top: int F . grad q_top, q_top = 1 on
+        # the top's nodes and 0 elsewhere, F = g u_f + (1-g) u_s (the surface integral converges at
+        # first order only, the constraint being imposed weakly)
+        top = fem.Function(Q)
+        fdim = msh.topology.dim - 1
+        top_dofs = fem.locate_dofs_topological(Q, fdim, sponge.facet_tags.find(markers.bath_top))
+        top.x.array[top_dofs] = 1.0
+        top.x.scatter_forward()
+        self.consistent_outflow = fem.form(ufl.dot(g * state.u_f + (1 - g) * state.u_s, ufl.grad(top)) * dx)
+
+    def seepage_rate(self, stepper) -> float:
+        """Water leaving the body per unit time at the current state (nondimensional)."""
+        self.body_h.interpolate(self.body_expression)
+        return stepper.integral(self.seepage)
+
+    def state_values(self) -> list[StateValue]:
+        return [StateValue(name, integral(form)) for name, form in self.volumes.items()]
+
+    def step_integrals(self) -> list[StepIntegral]:
+        """In the order of the time series; the trapezoid rule where the constraint holds (step ends)."""
+        return [StepIntegral("expelled_volume", integral(self.osculum_flux)),
+                StepIntegral("outflow_volume", integral(self.consistent_outflow), rule="trapezoid"),
+                StepIntegral("outflow_surface_volume", integral(self.outflow_flux)),
+                StepIntegral("water_left_sponge", self.seepage_rate, rule="trapezoid")]
+
+
+def sneeze_columns(units, dim: int) -> list[Column]:
+    """The time series of a ``dim``-dimensional sneeze in physical units
+    (:class:`porodolfinx.sneeze.Units`; volumes in mm^3, in 2D per mm of depth), with the units
+    written to units.json."""
+    momentum = units.density * MM ** 3 * MM / units.time  # kg m/s
+    energy = units.stress * MM ** 3  # J
+    columns = [Column("t", units.time, "s"),
+               Column("expelled_volume", 1.0, "mm^3 (2D: mm^2, i.e. mm^3 per mm of depth)"),
+               Column("outflow_volume", 1.0, "mm^3 (consistent flux)"),
+               Column("outflow_surface_volume", 1.0, "mm^3 (surface integral)")]
+    columns += [Column(name, 1.0, "mm^3") for name in ("sponge_volume", "solid_volume", "sponge_solid",
+                                                       "water_left_sponge")]
+    columns += [Column(name, momentum, "kg m/s" if name in ("M_s", "M_f") else "")
+                for name in ("M_s", "M_f", "M")]
+    columns += [Column(f"{name}_{i}", momentum) for i in range(1, dim) for name in ("M_s", "M_f", "M")]
+    columns += [Column("E", energy, "J"), Column("dissipation", energy / units.time, "W"),
+                Column("muscle_power", energy / units.time, "W"),
+                Column("osculum_tension", 1.0, "tissue modulus"), Column("wall_tension", 1.0, "tissue modulus"),
+                Column("newton_iterations"), Column("krylov_iterations")]
+    return columns
