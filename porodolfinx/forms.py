@@ -13,7 +13,8 @@ Strong form (doubly incompressible, `expressions_explicit_doubly_incompress`,
     div(g u_f + (1-g) u_s) = 0,   d_t X + grad X u_s = 0,   d_t Y + grad Y u_f = 0
 
 with 1 - g = (1 - g0(X)) det grad X and rho_s = rho_s0(X) det grad X (the fluid label is
-then passive); material fields are functions of the label (:mod:`porodolfinx.materials`); the compressible matrix (`expressions_explicit_simple`) has no mu and
+then passive, and p = dV/dg vanishes on that constraint for the potentials allowed with this
+model, so the g grad p terms are left out: :func:`porodolfinx.potentials.require_pressure_free`); material fields are functions of the label (:mod:`porodolfinx.materials`); the compressible matrix (`expressions_explicit_simple`) has no mu and
 g = g0 det grad Y. Time: implicit midpoint; the momenta are differenced as
 ((rho u)^{n+1} - (rho u)^n) / dt with rho from the labels at each level, and every
 other term is evaluated at the midpoint state. Testing with a constant velocity
@@ -38,7 +39,7 @@ from .friction import friction_law
 from .kinematics import LabelKinematics, porosity_from_fluid_label, solid_fraction
 from .materials import UniformMaterial
 from .muscle import LabelMuscle
-from .potentials import potential_from_config, stress_and_pressure
+from .potentials import potential_from_config, require_pressure_free, stress_and_pressure
 
 
 @dataclasses.dataclass(frozen=True)
@@ -91,6 +92,8 @@ class PorousModel:
         self.material = material or UniformMaterial(g0=m.g0, rho_s0=m.rho_s0)
         self.friction = friction_law(m)
         self.potential = potential_from_config(m)
+        if self.doubly:
+            require_pressure_free(self.potential, m.potential)
         self.muscle = muscle or LabelMuscle(cfg.muscle, cfg.domain, msh)
         self.outflow = outflow
         self.dim = msh.geometry.dim

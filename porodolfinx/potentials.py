@@ -37,12 +37,27 @@ class PaperPotential:
     identically, so the beta term and p vanish (`pot_incompressible`, `p_sigma_incompressible`).
     Under uniaxial strain in 2D/3D the shear term is shear/2 (X_x + 1/X_x - 2) (2D): such a
     body reproduces the 1D model exactly only with shear = 0.
+
+    Closed form of the stress (derived by hand; tests/test_constitutive.py checks the UFL
+    derivation against it). With J = det F = det(b)^(1/2), Q = g + (1-g0)/J - 1:
+
+        p       = beta Q
+        sigma_e = [-alpha (1/J - 1)/J - beta Q (1-g0)/J + V - g p] I + shear (b_iso - tr(b_iso)/d I)
+
+    (d/db det(b)^(-1/2) = -1/2 det(b)^(-1/2) b^-1 gives the two 1/J terms; the shear term's
+    derivative is det(b)^(-1/d) (I - tr(b)/d b^-1)). So under simple shear F = I + gamma e1 (x) e2
+    (J = 1) sigma_12 = shear gamma; under dilation F = lambda I the deviator vanishes; at small
+    strain the shear modulus is ``shear`` and the bulk modulus at fixed g is alpha + beta (1-g0);
+    the longitudinal (P-wave) modulus of the matrix is alpha + 2 (d-1)/d shear.
     """
 
     alpha: float = 1.0
     beta: float = 1.0
     shear: float = 0.5
     g0: float = 0.5
+    # dV/dg = beta (g + (1-g0) det H - 1) vanishes where 1 - g = (1-g0) det H: the doubly
+    # incompressible model may drop its g grad p terms (see require_pressure_free)
+    pressure_free_on_solid_constraint = True
 
     def __post_init__(self):
         if not self.alpha > 0:
@@ -76,6 +91,17 @@ def stress_and_pressure(potential, b, g, g0=None, stiffness=1.0):
     identity = ufl.Identity(b.ufl_shape[0])
     sigma = 2 * ufl.diff(V, b_var) * b_var + (V - g_var * p) * identity
     return sigma, p
+
+
+def require_pressure_free(potential, name: str) -> None:
+    """The doubly incompressible weak form has no g grad p terms: that is exact only for a
+    potential whose pore pressure dV/dg vanishes on the solid constraint 1 - g = (1-g0) det H
+    (it declares ``pressure_free_on_solid_constraint``). Any other potential is refused for that
+    model rather than silently losing its pore pressure."""
+    if not getattr(potential, "pressure_free_on_solid_constraint", False):
+        raise PotentialError(f"[model] potential = {name!r}: its pore pressure dV/dg does not vanish on the solid "
+                             "constraint 1 - g = (1 - g0) det grad X, which the doubly incompressible model assumes "
+                             "(its weak form has no g grad p terms); use [model] kind = 'compressible_matrix'")
 
 
 POTENTIALS = {"paper": PaperPotential}  # [model] potential; a new potential is one dataclass and one entry

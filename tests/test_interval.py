@@ -5,6 +5,7 @@ Collective: under ``mpirun -n 2`` the mesh is distributed over both ranks.
 
 import subprocess
 import sys
+import tomllib
 
 import numpy as np
 import pytest
@@ -110,20 +111,34 @@ def test_compressible_energy_residual_shrinks_with_refinement(comm):
 
 
 
-def test_two_ranks_equal_serial(shared_tmp_path, comm):
-    """Distributed over 2 ranks, the run equals the serial one to 1e-10 (relative)."""
-    cfg = Config().replace(model=dict(kind="doubly_incompressible"), muscle=WAVES["doubly_incompressible"],
-                           domain=dict(cells=48), time=dict(t_end=2.0, dt=0.1), output=dict(interval=0.5))
+TWO_RANK_CASES = {
+    "1D travelling wave": ('[model]\nkind = "doubly_incompressible"\n[muscle]\nkind = "travelling"\nS0 = 0.1\n'
+                           'U = 1.0\n[domain]\ncells = 48\n[time]\nt_end = 2.0\ndt = 0.1\n[output]\ninterval = 0.5\n'),
+    "2D muscle patch": ('[model]\nkind = "compressible_matrix"\n[muscle]\nkind = "patch"\nS0 = 0.2\nW = 0.3\n'
+                        'fibre_angle = 30.0\n[domain]\ndim = 2\nL = 0.5\ncells = 8\ncross_cells = 8\n'
+                        '[time]\nt_end = 0.4\ndt = 0.1\n[output]\ninterval = 0.2\n'),
+}
+
+
+@pytest.mark.parametrize("case", TWO_RANK_CASES)
+def test_two_ranks_equal_serial(case, shared_tmp_path, comm):
+    """Distributed over 2 ranks, the run equals the serial one to 1e-10 (relative): the profiles
+    and every column of the time series (so a diagnostic that misses its allreduce fails)."""
+    from porodolfinx.config import config_from_dict
+    from porodolfinx.io import read_timeseries
+
+    text = TWO_RANK_CASES[case]
+    cfg = config_from_dict(tomllib.loads(text), Config)
     if comm.size > 1:  # under mpirun: the same run on COMM_SELF is the serial one
         serial = solve_interval(cfg, MPI.COMM_SELF, progress=False)
         parallel = solve_interval(cfg, comm, progress=False)
+        series = parallel.timeseries
         if comm.rank == 0:
             pairs = [(parallel.xi, serial.xi), (parallel.phi, serial.phi), (parallel.u_s, serial.u_s)]
     else:  # serial suite: run the CLI under mpirun -n 2 and compare with this process
         serial = solve_interval(cfg, comm, progress=False)
         cfg_path = shared_tmp_path / "run.toml"
-        cfg_path.write_text("[model]\nkind = 'doubly_incompressible'\n[muscle]\nkind = 'travelling'\nS0 = 0.1\n"
-                            "U = 1.0\n[domain]\ncells = 48\n[time]\nt_end = 2.0\ndt = 0.1\n[output]\ninterval = 0.5\n")
+        cfg_path.write_text(text)
         out = shared_tmp_path / "np2"
         proc = subprocess.run(["mpirun", "-n", "2", sys.executable, "-m", "porodolfinx", "run", str(cfg_path),
                                "--output", str(out), "--quiet"], env=clean_env(), capture_output=True, text=True)
@@ -131,6 +146,10 @@ def test_two_ranks_equal_serial(shared_tmp_path, comm):
         profiles = np.load(out / "profiles.npz")
         assert np.array_equal(profiles["x"], serial.x)
         pairs = [(profiles["xi"], serial.xi), (profiles["phi"], serial.phi), (profiles["u_s"], serial.u_s)]
+        series = read_timeseries(out / "timeseries.csv")
+    assert set(series) == set(serial.timeseries)
+    for key, expected in serial.timeseries.items():
+        assert np.abs(series[key] - expected).max() <= 1e-10 * np.abs(expected).max() + 1e-14, key
     if comm.rank == 0:
         for a, b in pairs:
             assert np.abs(a - b).max() <= 1e-10 * np.abs(b).max()

@@ -96,3 +96,41 @@ def test_doubly_incompressible_porosity_makes_the_beta_term_vanish():
 def test_bad_potential_parameters(key, value):
     with pytest.raises(PotentialError, match=rf"\[potential\] {key} = "):
         PaperPotential(**{key: value})
+
+
+def test_doubly_incompressible_model_refuses_a_potential_with_pore_pressure(monkeypatch):
+    """The doubly incompressible weak form drops g grad p, exact only where dV/dg vanishes on the
+    solid constraint. A potential that does not declare so is refused for that model (and
+    accepted for the compressible matrix); every registered potential that declares it has
+    p = 0 on the constraint at a large random deformation."""
+    import dataclasses
+
+    from porodolfinx import config as config_module
+    from porodolfinx import potentials as potentials_module
+    from porodolfinx.config import Config
+    from porodolfinx.forms import PorousModel
+
+    @dataclasses.dataclass(frozen=True)
+    class PorePressurePotential(PaperPotential):
+        pressure_free_on_solid_constraint = False
+
+        def energy(self, b, g, g0=None):
+            return super().energy(b, g, g0) + 0.5 * self.beta * g ** 2
+
+    monkeypatch.setitem(potentials_module.POTENTIALS, "pore_pressure", PorePressurePotential)
+    monkeypatch.setattr(config_module, "POTENTIAL_KINDS", config_module.POTENTIAL_KINDS + ("pore_pressure",))
+    msh = mesh.create_unit_square(MPI.COMM_WORLD, 2, 2)
+    dt = fem.Constant(msh, 0.1)
+    base = Config().replace(domain=dict(dim=2), muscle=dict(kind="none"))
+    with pytest.raises(PotentialError, match=r"\[model\] potential = 'pore_pressure': its pore pressure"):
+        PorousModel(base.replace(model=dict(kind="doubly_incompressible", potential="pore_pressure")), msh, dt)
+    PorousModel(base.replace(model=dict(kind="compressible_matrix", potential="pore_pressure")), msh, dt)
+
+    V = fem.VectorFunctionSpace(msh, ("Lagrange", 2))
+    xi = fem.Function(V)
+    xi.interpolate(lambda x: np.vstack([0.3 * np.sin(3 * x[0]) * x[1], -0.2 * np.cos(2 * x[1]) * x[0]]))
+    solid = LabelKinematics(xi)
+    for name, potential_class in potentials_module.POTENTIALS.items():
+        if getattr(potential_class, "pressure_free_on_solid_constraint", False):
+            _, p = stress_and_pressure(potential_class(ALPHA, BETA, SHEAR, G0), solid.b, 1 - solid_fraction(solid, G0))
+            assert integrate(p ** 2, msh) ** 0.5 < 1e-13, name
