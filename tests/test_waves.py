@@ -29,7 +29,6 @@ import numpy as np
 import pytest
 import ufl
 from dolfinx import fem, mesh
-from mpi4py import MPI
 
 from porodolfinx.config import Config
 from porodolfinx.forms import Fields
