@@ -5,8 +5,8 @@ Layout of ``DIR/checkpoint/``: ``state_<step>.npz`` (rank 0: every dof of the st
 its field, component and coordinates), ``driver_<step>.npz`` (rank 0: the outputs so far)
 and ``meta.json`` (rank 0, written last): the state layout version, the step it belongs
 to, t, dt, the number of ranks, the global size, the resolved configuration and the
-driver's own record (rows of the time series, step-integral totals, counters). Every file is written under a
-temporary name and renamed; meta.json is renamed only after the state, and older steps'
+driver's own record (rows of the time series, step-integral totals, counters). Every file
+is written under a temporary name and renamed; meta.json is renamed only after the state, and older steps'
 files are removed after that, so a checkpoint is always complete. The implicit midpoint
 rule is a one-step scheme: the state at t_n is all it needs.
 
