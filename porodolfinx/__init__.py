@@ -5,3 +5,17 @@ porous media in an incompressible fluid: a variational approach".
 """
 
 __version__ = "0.1.0"
+
+
+def _quiet_jit_build_log() -> None:
+    """Drop the INFO lines setuptools logs to the root logger while FFCx compiles a form
+    ("running build_ext", the gcc command lines): the user's terminal shows our output. Warnings
+    and errors pass; PORODOLFINX_JIT_LOG=1 shows everything."""
+    import logging
+    import os
+
+    if os.environ.get("PORODOLFINX_JIT_LOG") != "1":
+        logging.getLogger().addFilter(lambda record: record.levelno >= logging.WARNING)
+
+
+_quiet_jit_build_log()

@@ -28,7 +28,8 @@ from .io import atomic_path
 SUBDIR = "checkpoint"
 META = "meta.json"
 # the version of what a checkpoint holds; a checkpoint of another version is refused
-LAYOUT = 2
+# (3: the profiles hold the pore pressure)
+LAYOUT = 3
 META_KEYS = ("layout", "step", "t", "dt", "ranks", "global_size", "config", "driver")
 STATE_KEYS = ("keys", "coords", "values")
 

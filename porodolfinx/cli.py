@@ -24,7 +24,8 @@ def _error(message: str) -> int:
     return EXIT_BAD_INPUT
 
 
-SNEEZE_ONLY_SECTIONS = ("sponge", "material", "protocol", "mesh", "boundary")
+SNEEZE_ONLY_SECTIONS = ("sponge", "material", "protocol", "mesh")
+SNEEZE_BOUNDARY_KEYS = ("substrate", "bath_walls", "bath_top")  # [boundary] of a sneeze, not of a column
 
 
 def _peek_toml(path) -> dict:
@@ -40,7 +41,10 @@ def _peek_toml(path) -> dict:
 
 
 def _is_sneeze_config(path) -> bool:
-    return any(section in _peek_toml(path) for section in SNEEZE_ONLY_SECTIONS)
+    tables = _peek_toml(path)
+    boundary = tables.get("boundary", {})
+    return any(section in tables for section in SNEEZE_ONLY_SECTIONS) or (
+        isinstance(boundary, dict) and any(key in boundary for key in SNEEZE_BOUNDARY_KEYS))
 
 
 def _cmd_validate(args) -> int:
@@ -64,6 +68,9 @@ def _cmd_validate(args) -> int:
 
 def _cmd_reduced1d(args) -> int:
     cfg = load_config(args.config)
+    if not cfg.domain.periodic:
+        raise ConfigError("[domain] periodic = false: the reduced 1D solver solves the periodic interval only; "
+                          "run the column with 'porodolfinx run'")
     from .parallel import root_print, world
 
     comm = world()

@@ -153,6 +153,8 @@ class DomainConfig:
     The FEniCSx solver can extrude it into a periodic strip (dim 2) or slab (dim 3) of
     transverse size ``width`` with ``cross_cells`` cells across, made of ``cell``
     "simplex" (triangles/tetrahedra) or "tensor" (quadrilaterals/hexahedra) cells.
+    ``periodic = false`` (FEniCSx ``run`` only): the column [0, L] (2D/3D: the box
+    [0, L] x [0, width]^(dim-1)) with the face conditions of ``[boundary]`` and ``[load]``.
     """
 
     L: float = 10.0
@@ -161,6 +163,7 @@ class DomainConfig:
     cell: str = "simplex"
     width: float = 1.0
     cross_cells: int = 2
+    periodic: bool = True
 
     def __post_init__(self):
         _require_finite("domain", self)
@@ -171,6 +174,103 @@ class DomainConfig:
         _require_choice("domain", "cell", self.cell, CELL_KINDS)
         _require(self.width > 0.0, "domain", "width", self.width, "must be > 0")
         _require(self.cross_cells >= 2, "domain", "cross_cells", self.cross_cells, "must be an integer >= 2")
+
+FACE_KINDS = ("fixed", "loaded", "drained", "support", "free_slip", "plate")
+FACES_1D = ("left", "right")
+FACES_2D = FACES_1D + ("bottom", "top")
+FACES_3D = FACES_2D + ("back", "front")
+PRESSURE_FACES = ("loaded", "drained", "support")  # faces where the pore pressure is prescribed
+
+
+@dataclasses.dataclass(frozen=True)
+class BoundaryConfig:
+    """Face conditions of the column ([domain] periodic = false).
+
+    Faces: ``left`` (x = 0) and ``right`` (x = L); in 2D/3D ``bottom``/``top`` (y = 0, width)
+    and in 3D ``back``/``front`` (z = 0, width); ``sides`` sets every lateral face at once.
+    Kinds:
+
+    - "fixed": the solid anchored (u_s = 0, X = x), impermeable (u_f . n = 0);
+    - "loaded": drained (pore pressure 0) with the compressive normal traction [load] traction
+      on the skeleton;
+    - "drained": pore pressure 0, no load;
+    - "support": a rigid permeable support (a filter): the solid anchored, drained;
+    - "free_slip": no normal motion of either phase, no tangential traction;
+    - "plate": a rigid, frictionless, impermeable plate carrying the total force [load] force
+      (one face).
+
+    The pore pressure is the multiplier mu (doubly incompressible) or p = dV/dg (compressible
+    matrix); on the ``left`` face it is [load] pressure_drop when that is set.
+    Unset faces: left "fixed", right "drained", lateral faces "free_slip".
+    """
+
+    left: str = ""
+    right: str = ""
+    sides: str = ""
+    bottom: str = ""
+    top: str = ""
+    back: str = ""
+    front: str = ""
+
+    def __post_init__(self):
+        for face in ("left", "right", "sides") + FACES_3D[2:]:
+            value = getattr(self, face)
+            if value:
+                _require_choice("boundary", face, value, FACE_KINDS)
+
+    def given(self) -> dict[str, str]:
+        """The faces set in the file (``sides`` not expanded)."""
+        names = ("left", "right", "sides") + FACES_3D[2:]
+        return {name: getattr(self, name) for name in names if getattr(self, name)}
+
+    def kinds(self, dim: int) -> dict[str, str]:
+        """Face -> kind for a column of dimension ``dim``, ``sides`` expanded, defaults filled in."""
+        faces = {1: FACES_1D, 2: FACES_2D, 3: FACES_3D}[dim]
+        out = {"left": self.left or "fixed", "right": self.right or "drained"}
+        for face in faces[2:]:
+            out[face] = getattr(self, face) or self.sides or "free_slip"
+        return out
+
+    def check(self, dim: int) -> None:
+        """Refuse faces the dimension does not have, a face given twice and a plate on several faces."""
+        faces = {1: FACES_1D, 2: FACES_2D, 3: FACES_3D}[dim]
+        for face, kind in self.given().items():
+            lateral = face == "sides" or face in FACES_3D[2:]
+            _require(face in faces or (face == "sides" and dim > 1), "boundary", face, kind,
+                     f"the {dim}D column has the faces {', '.join(faces)}"
+                     + (" (and 'sides' for all lateral faces)" if dim > 1 else ""))
+            if lateral and face != "sides" and self.sides:
+                raise ConfigError(f"[boundary] {face} = {kind!r}: two kinds for the face {face!r} "
+                                  f"(sides = {self.sides!r} sets it too); give one")
+        _require(self.sides != "plate", "boundary", "sides", self.sides,
+                 "a plate is one rigid face: give it to one face (e.g. top = 'plate')")
+
+
+@dataclasses.dataclass(frozen=True)
+class LoadConfig:
+    """Loads on the column's faces (units of the elastic modulus, per unit area or thickness).
+
+    traction: compressive normal traction on the skeleton at the "loaded" faces (positive =
+    compression). force: total compressive force on the "plate" (2D: per unit thickness;
+    1D: per unit area). pressure_drop: pore pressure on the ``left`` face (drained or support),
+    the other drained faces being at 0 (flow through the column). ramp: the loads rise smoothly
+    as (1 - cos(pi t / ramp)) / 2 over ``ramp``, then stay (0: applied at t = 0).
+    """
+
+    traction: float = 0.0
+    force: float = 0.0
+    pressure_drop: float = 0.0
+    ramp: float = 0.0
+
+    def __post_init__(self):
+        _require_finite("load", self)
+        _require(self.ramp >= 0.0, "load", "ramp", self.ramp, "must be >= 0 (0: the load is applied at t = 0)")
+
+    def factor(self, t: float) -> float:
+        """The fraction of the load applied at time ``t``."""
+        if self.ramp == 0.0 or t >= self.ramp:
+            return 1.0
+        return 0.5 * (1.0 - math.cos(math.pi * max(t, 0.0) / self.ramp))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -358,6 +458,8 @@ class Config(SectionedConfig):
     reduced: ReducedConfig = ReducedConfig()
     fem: FemConfig = FemConfig()
     solver: SolverConfig = SolverConfig()
+    boundary: BoundaryConfig = BoundaryConfig()
+    load: LoadConfig = LoadConfig()
 
     def __post_init__(self):
         _require(self.output.interval <= self.time.t_end, "output", "interval", self.output.interval,
@@ -371,6 +473,38 @@ class Config(SectionedConfig):
         if self.initial.kind == "mode":
             _require(2 * self.initial.mode < self.domain.cells, "initial", "mode", self.initial.mode,
                      f"must be < cells/2 = {self.domain.cells // 2} to be resolved")
+        self._check_column()
+
+    def _check_column(self) -> None:
+        """Face conditions and loads need the column; each load needs a face that carries it."""
+        loads = {key: value for key, value in dataclasses.asdict(self.load).items() if key != "ramp" and value}
+        if self.domain.periodic:
+            for face, kind in self.boundary.given().items():
+                raise ConfigError(f"[boundary] {face} = {kind!r}: the domain is periodic, it has no faces; "
+                                  "set [domain] periodic = false for the column")
+            for key, value in loads.items():
+                raise ConfigError(f"[load] {key} = {value!r}: a load needs faces, and the domain is periodic; "
+                                  "set [domain] periodic = false for the column")
+            return
+        self.boundary.check(self.domain.dim)
+        kinds = self.boundary.kinds(self.domain.dim)
+        carriers = {"traction": ("loaded",), "force": ("plate",), "pressure_drop": ("drained", "support", "loaded")}
+        for key, value in loads.items():
+            faces = [face for face, kind in kinds.items() if kind in carriers[key]]
+            if key == "pressure_drop":
+                _require(kinds["left"] in carriers[key], "load", key, value,
+                         f"needs the left face drained, loaded or support (it is {kinds['left']!r})")
+                faces = [face for face in faces if face != "left"]
+            _require(bool(faces), "load", key, value,
+                     f"no face carries it: needs a face of kind {' or '.join(map(repr, carriers[key]))}"
+                     + (" besides the left one" if key == "pressure_drop" else ""))
+        for face, kind in kinds.items():
+            if kind == "loaded":
+                _require(self.load.traction != 0.0, "boundary", face, kind,
+                         "a loaded face needs [load] traction (nonzero); use 'drained' for no load")
+        plates = [face for face, kind in kinds.items() if kind == "plate"]
+        _require(len(plates) <= 1, "boundary", plates[-1] if plates else "", "plate",
+                 f"one plate face at most (given: {', '.join(plates)})")
 
 
 

@@ -80,11 +80,11 @@ class AxisProfiles(Export):
 
     A Lagrange field's vertex values are its dofs there, read straight from the state array
     through the sub-space dof maps (collapsing the MPC state segfaults under MPI).
-    ``fields``: name -> field index of the stepper; ``L``, ``h``: the axis is [-L, L) with
-    vertices every ``h`` (x = L is the periodic image of x = -L).
+    ``fields``: name -> field index of the stepper; the axis runs from ``start`` to ``stop`` with
+    vertices every ``h``; ``periodic``: ``stop`` is the image of ``start`` and left out.
     """
 
-    def __init__(self, stepper, fields: dict[str, int], L: float, h: float):
+    def __init__(self, stepper, fields: dict[str, int], start: float, stop: float, h: float, periodic: bool = True):
         self.stepper = stepper
         self.fields = dict(fields)
         W = stepper.W
@@ -97,9 +97,10 @@ class AxisProfiles(Export):
             coords = space.tabulate_dof_coordinates()
             x = coords[:, 0]
             dofs = np.asarray(dofs)
-            at_vertex = np.isclose((x + L) / h, np.round((x + L) / h), rtol=0, atol=1e-8)
+            at_vertex = np.isclose((x - start) / h, np.round((x - start) / h), rtol=0, atol=1e-8)
             on_axis = np.all(np.isclose(coords[:, 1:], 0.0, atol=1e-12), axis=1)
-            keep = at_vertex & on_axis & (x < L - 1e-9 * L) & (dofs < owned_W)
+            inside = x < stop - 1e-9 * abs(stop - start) if periodic else np.ones_like(x, dtype=bool)
+            keep = at_vertex & on_axis & inside & (dofs < owned_W)
             self.indices[field] = dofs[keep]
             gathered = stepper.comm.gather(x[keep], root=0)
             if stepper.comm.rank == 0:

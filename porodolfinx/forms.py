@@ -80,10 +80,11 @@ class PorousModel:
     ``material`` (default: uniform, from ``[model]``) gives the reference fields as
     functions of the label; ``muscle`` (default: the ``[muscle]`` protocol) has
     ``update(t)`` and ``stress(X, solid)``; ``outflow`` is the ``ds`` measure of the open
-    boundary, if any.
+    boundary, if any; ``faces`` (:class:`porodolfinx.faces.ColumnFaces`) adds the boundary terms of
+    loads, drained faces and a plate.
     """
 
-    def __init__(self, cfg: Config, msh, dt, material=None, muscle=None, outflow=None):
+    def __init__(self, cfg: Config, msh, dt, material=None, muscle=None, outflow=None, faces=None):
         m = cfg.model
         self.cfg = cfg
         self.msh = msh
@@ -96,6 +97,7 @@ class PorousModel:
             require_pressure_free(self.potential, m.potential)
         self.muscle = muscle or LabelMuscle(cfg.muscle, cfg.domain, msh)
         self.outflow = outflow
+        self.faces = faces
         self.dim = msh.geometry.dim
         self.dt = dt
         k = cfg.fem.degree
@@ -188,6 +190,10 @@ class PorousModel:
                 F += self.rho_f * g * ufl.dot(mid.u_f, n) * ufl.inner(mid.u_f, v_f) * self.outflow
         else:
             F += (ufl.inner(g * ufl.grad(lam), v_f - v_s) + (lam - p_potential) * q) * dx
+        if self.faces is not None:
+            boundary_terms = self.faces.residual(self, mid, end, lam, tests)
+            if boundary_terms is not None:
+                F += boundary_terms
         return F
 
     # -- diagnostics (forms at one state) ---------------------------------------------

@@ -32,10 +32,11 @@ class FemSolution1D(Solution1D):
 
     u_s: np.ndarray = None
     u_f: np.ndarray = None
+    pressure: np.ndarray = None  # the pore pressure: mu (doubly incompressible) or p = dV/dg
 
     @property
     def extra_profiles(self) -> dict[str, np.ndarray]:
-        return dict(u_s=self.u_s, u_f=self.u_f)
+        return dict(u_s=self.u_s, u_f=self.u_f, pressure=self.pressure)
 
 
 def periodic_box_mesh(cfg: Config, comm: MPI.Comm):
@@ -89,19 +90,26 @@ def interval_stepper(cfg: Config, comm: MPI.Comm = MPI.COMM_WORLD) -> TimeSteppe
 
     The initial label displacement depends on x only: xi = (xi_1(x), 0, ...).
     """
-    dim = cfg.domain.dim
     msh = periodic_box_mesh(cfg, comm)
     stepper = TimeStepper(cfg, msh, [periodic_box_map(cfg)], pin_point=interior_pin_point(cfg))
-    if cfg.initial.kind != "rest":
-        def vector(values):
-            return np.vstack([values] + [np.zeros_like(values)] * (dim - 1))
-
-        stepper.set_initial(0, lambda x: vector(initial_labels(cfg, x[0])[0]))
-        stepper.set_initial(1, lambda x: vector(initial_labels(cfg, x[0])[1]))
+    set_initial_labels(stepper, cfg)
     return stepper
 
 
-PROFILE_FIELDS = {"xi": 0, "phi": 1, "u_s": 3, "u_f": 2}
+def set_initial_labels(stepper: TimeStepper, cfg: Config) -> None:
+    """The configured initial label displacements, functions of x only: xi = (xi_1(x), 0, ...)."""
+    if cfg.initial.kind == "rest":
+        return
+    dim = cfg.domain.dim
+
+    def vector(values):
+        return np.vstack([values] + [np.zeros_like(values)] * (dim - 1))
+
+    stepper.set_initial(0, lambda x: vector(initial_labels(cfg, x[0])[0]))
+    stepper.set_initial(1, lambda x: vector(initial_labels(cfg, x[0])[1]))
+
+
+PROFILE_FIELDS = {"xi": 0, "phi": 1, "u_s": 3, "u_f": 2, "pressure": 4}  # pressure: mu, or p = dV/dg
 
 
 class PeriodicBox(Scenario):
@@ -132,7 +140,7 @@ class PeriodicBox(Scenario):
 
     def exports(self, outdir):
         d = self.cfg.domain
-        self.profiles = AxisProfiles(self.stepper, PROFILE_FIELDS, d.L, 2 * d.L / d.cells)
+        self.profiles = AxisProfiles(self.stepper, PROFILE_FIELDS, -d.L, d.L, 2 * d.L / d.cells)
         return [self.profiles]
 
     def describe(self) -> str:
@@ -153,13 +161,19 @@ class PeriodicBox(Scenario):
 
 def solve_interval(cfg: Config, comm: MPI.Comm = MPI.COMM_WORLD, progress: bool = True, outdir=None,
                    restart=None, stop=None, stop_after_steps: int | None = None) -> FemSolution1D:
-    """Run :class:`PeriodicBox` for ``cfg``; on rank 0 the result holds every output.
+    """Run :class:`PeriodicBox` for ``cfg`` (:class:`porodolfinx.column.ColumnBox` with
+    ``[domain] periodic = false``); on rank 0 the result holds every output.
 
     ``outdir``: where config.toml, checkpoints (every ``[output] checkpoint_every`` steps, and
     with the last good state when the run stops early) and ``timeseries.csv`` (rewritten at every
     output time) go; ``restart``, ``stop``, ``stop_after_steps``: see :class:`porodolfinx.driver.Driver`.
     """
-    scenario = PeriodicBox(cfg)
+    if cfg.domain.periodic:
+        scenario = PeriodicBox(cfg)
+    else:
+        from .column import ColumnBox
+
+        scenario = ColumnBox(cfg)
     result = Driver(scenario, comm, outdir=outdir, progress=progress, restart=restart, stop=stop,
                     stop_after_steps=stop_after_steps).run()
     return FemSolution1D(x=scenario.profiles.x, t=result.series["t"], timeseries=result.series,

@@ -45,7 +45,7 @@ def write_1d_results(outdir: str | Path, cfg: Config, solution) -> list[Path]:
                                  title=f"{label}, muscle {cfg.muscle.kind}"),
         plotting.plot_momenta(outdir / "momenta.png", solution.timeseries, title=f"{label}: momenta"),
     ]
-    if cfg.model.kind == "doubly_incompressible":
+    if cfg.model.kind == "doubly_incompressible" and cfg.domain.periodic:  # D(t) is uniform on the periodic interval
         D = (1.0 - cfg.model.g0) * solution.xi + cfg.model.g0 * solution.phi
         written.append(plotting.plot_D(outdir / "D.png", solution.x, solution.t, D,
                                        title="doubly incompressible: (1-g0) X + g0 Y - x"))

@@ -96,13 +96,16 @@ class TimeStepper:
     on tagged facets; ``material`` and ``muscle`` are passed to the model; ``forcing``
     (e.g. :class:`porodolfinx.manufactured.ManufacturedForcing`) adds sources
     (``residual(model, tests)``) and boundary values (``boundary_conditions(V, W, doubly)``),
-    refreshed by ``update(t_old, t_new)`` before every step.
+    refreshed by ``update(t_old, t_new)`` before every step; ``faces`` a
+    :class:`porodolfinx.faces.ColumnFaces` (loads, drained faces, a plate), updated at every step
+    midpoint.
     """
 
     def __init__(self, cfg: Config, msh, periodic=(), pin_point=None, boundary=None, material=None,
-                 muscle=None, forcing=None):
+                 muscle=None, forcing=None, faces=None):
         self.cfg = cfg
         self.forcing = forcing
+        self.faces = faces
         self.msh = msh
         self.comm = msh.comm
         self.boundary = boundary
@@ -122,6 +125,8 @@ class TimeStepper:
         for indicator, relation in periodic:
             for space in self._scalar_subspaces():
                 self.mpc.create_periodic_constraint_geometrical(space, indicator, relation, bcs_on_W)
+        if faces is not None:
+            faces.add_constraints(self.mpc, self.W, bcs_on_W)
         self.mpc.finalize()
 
         V = self.mpc.function_space
@@ -133,7 +138,7 @@ class TimeStepper:
         outflow = None
         if boundary is not None and boundary.open_tags:
             outflow = ufl.Measure("ds", domain=msh, subdomain_data=boundary.facet_tags)(boundary.open_tags)
-        self.model = PorousModel(cfg, msh, self.dt, material=material, muscle=muscle, outflow=outflow)
+        self.model = PorousModel(cfg, msh, self.dt, material=material, muscle=muscle, outflow=outflow, faces=faces)
         residual = self.model.residual(self.w, self.w_old)
         if forcing is not None:
             residual -= forcing.residual(self.model, ufl.TestFunctions(V))
@@ -205,6 +210,8 @@ class TimeStepper:
             bcs += dirichlet_conditions(space, self.msh, self.boundary, doubly, W=self.W)
         if self.forcing is not None:
             bcs += self.forcing.boundary_conditions(space, self.W, doubly)
+        if self.faces is not None:
+            bcs += self.faces.dirichlet(space, self.W)
         return bcs
 
     def _scalar_subspaces(self):
@@ -355,6 +362,8 @@ class TimeStepper:
         self.w_old.x.array[:] = self.w.x.array
         t_new = self.t + float(self.dt.value)
         self.model.muscle.update(0.5 * (self.t + t_new))
+        if self.faces is not None:
+            self.faces.update(0.5 * (self.t + t_new))
         if self.forcing is not None:
             self.forcing.update(self.t, t_new)
         try:

@@ -117,6 +117,16 @@ TWO_RANK_CASES = {
     "2D muscle patch": ('[model]\nkind = "compressible_matrix"\n[muscle]\nkind = "patch"\nS0 = 0.2\nW = 0.3\n'
                         'fibre_angle = 30.0\n[domain]\ndim = 2\nL = 0.5\ncells = 8\ncross_cells = 8\n'
                         '[time]\nt_end = 0.4\ndt = 0.1\n[output]\ninterval = 0.2\n'),
+    # the column's faces: a rigid plate (an MPC across the ranks), drained and free-slip faces, a load ramp
+    "2D Mandel plate": ('[model]\nkind = "doubly_incompressible"\nK = 10.0\nrho_f = 0.001\nrho_s0 = 0.001\n'
+                        '[muscle]\nkind = "none"\n[domain]\nperiodic = false\ndim = 2\nL = 1.0\ncells = 6\n'
+                        'cross_cells = 6\n[boundary]\nleft = "free_slip"\nright = "drained"\nbottom = "free_slip"\n'
+                        'top = "plate"\n[load]\nforce = 0.001\nramp = 0.2\n'
+                        '[time]\nt_end = 0.4\ndt = 0.1\n[output]\ninterval = 0.2\n'),
+    "1D compressible Terzaghi": ('[model]\nkind = "compressible_matrix"\nK = 10.0\n[muscle]\nkind = "none"\n'
+                                 '[domain]\nperiodic = false\ncells = 16\nL = 1.0\n[boundary]\nright = "loaded"\n'
+                                 '[load]\ntraction = 0.001\nramp = 0.2\n'
+                                 '[time]\nt_end = 0.4\ndt = 0.1\n[output]\ninterval = 0.2\n'),
 }
 
 
@@ -134,7 +144,8 @@ def test_two_ranks_equal_serial(case, shared_tmp_path, comm):
         parallel = solve_interval(cfg, comm, progress=False)
         series = parallel.timeseries
         if comm.rank == 0:
-            pairs = [(parallel.xi, serial.xi), (parallel.phi, serial.phi), (parallel.u_s, serial.u_s)]
+            pairs = [(parallel.xi, serial.xi), (parallel.phi, serial.phi), (parallel.u_s, serial.u_s),
+                     (parallel.pressure, serial.pressure)]
     else:  # serial suite: run the CLI under mpirun -n 2 and compare with this process
         serial = solve_interval(cfg, comm, progress=False)
         cfg_path = shared_tmp_path / "run.toml"
@@ -145,7 +156,8 @@ def test_two_ranks_equal_serial(case, shared_tmp_path, comm):
         assert proc.returncode == 0, proc.stderr[-2000:]
         profiles = np.load(out / "profiles.npz")
         assert np.array_equal(profiles["x"], serial.x)
-        pairs = [(profiles["xi"], serial.xi), (profiles["phi"], serial.phi), (profiles["u_s"], serial.u_s)]
+        pairs = [(profiles["xi"], serial.xi), (profiles["phi"], serial.phi), (profiles["u_s"], serial.u_s),
+                 (profiles["pressure"], serial.pressure)]
         series = read_timeseries(out / "timeseries.csv")
     assert set(series) == set(serial.timeseries)
     for key, expected in serial.timeseries.items():

@@ -1,0 +1,100 @@
+"""Convergence of the classical poroelastic benchmarks against their analytical solutions.
+
+For each benchmark (porodolfinx.verification: Terzaghi, Mandel, flow through a layer, the
+column's waves) and model, the errors under refinement in h (dt fixed small) and in dt (h fixed
+fine), with the observed orders. Writes benchmarks/results/poroelastic.{json,md}.
+
+    /usr/bin/python3 benchmarks/poroelastic.py            # serial (about 15 minutes on 2 cores)
+    /usr/bin/python3 benchmarks/poroelastic.py --quick    # a smoke run of the same tables
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import time
+from pathlib import Path
+
+import numpy as np
+from mpi4py import MPI
+
+from porodolfinx import verification as v
+from porodolfinx.interval import solve_interval
+
+RESULTS = Path(__file__).parent / "results"
+
+
+def run(case: str, **kwargs) -> dict:
+    cfg = getattr(v, f"{case}_config")(**kwargs)
+    start = time.perf_counter()
+    solution = solve_interval(cfg, MPI.COMM_WORLD, progress=False)
+    errors = getattr(v, f"{case}_errors")(cfg, solution) if MPI.COMM_WORLD.rank == 0 else {}
+    return {"case": case, **kwargs, "seconds": time.perf_counter() - start, **errors}
+
+
+def orders(rows: list[dict], key: str, size: str) -> list:
+    """log(e_coarse / e_fine) / log(refinement factor) between successive rows."""
+    out = [None]
+    for a, b in zip(rows, rows[1:]):
+        factor = b[size] / a[size] if size == "cells" else a[size] / b[size]
+        out.append(float(np.log(a[key] / b[key]) / np.log(factor)) if a[key] > 0 and b[key] > 0 else None)
+    return out
+
+
+STUDIES = {
+    # (case, fixed arguments, refined argument, values, error keys)
+    "terzaghi_h": ("terzaghi", {"dt": 0.025, "time_factor": 0.5}, "cells", [8, 16, 32], ["pressure", "settlement"]),
+    "terzaghi_dt": ("terzaghi", {"cells": 64, "time_factor": 0.5}, "dt", [0.4, 0.2, 0.1], ["pressure", "settlement"]),
+    "mandel_h": ("mandel", {"dt": 0.025, "time_factor": 0.15}, "cells", [4, 8, 16], ["pressure", "settlement"]),
+    "flow_h": ("flow", {"drop": 0.3, "friction": "kozeny_carman", "dt": 0.5}, "cells", [16, 32, 64],
+               ["flux", "upstream_label", "pressure"]),
+    "wave_h": ("wave", {"dt": 0.0125, "t_end": 20.0}, "cells", [50, 100, 200], ["arrival_time", "strain_trace",
+                                                                               "displacement"]),
+}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true")
+    args = parser.parse_args()
+    comm = MPI.COMM_WORLD
+    tables = {}
+    for name, (case, fixed, refined, values, keys) in STUDIES.items():
+        for kind in v.MODELS:
+            rows = []
+            for value in values[:2] if args.quick else values:
+                rows.append(run(case, kind=kind, **fixed, **{refined: value}))
+                if comm.rank == 0:
+                    print(f"{name} {kind} {refined}={value}: " + ", ".join(f"{k} {rows[-1][k]:.3e}" for k in keys),
+                          flush=True)
+            if comm.rank == 0:
+                tables[f"{name} {kind}"] = {"refined": refined, "keys": keys, "rows": rows,
+                                            "orders": {k: orders(rows, k, refined) for k in keys}}
+    if comm.rank != 0:
+        return
+    RESULTS.mkdir(exist_ok=True)
+    meta = {"machine": platform.node(), "processor": platform.processor() or platform.machine(), "ranks": comm.size,
+            "command": "/usr/bin/python3 benchmarks/poroelastic.py" + (" --quick" if args.quick else "")}
+    stem = "poroelastic_quick" if args.quick else "poroelastic"
+    (RESULTS / f"{stem}.json").write_text(json.dumps({"meta": meta, "tables": tables}, indent=1))
+    lines = [f"# Poroelastic benchmarks: errors against the analytical solutions\n",
+             f"`{meta['command']}` on {meta['ranks']} rank(s). Errors as defined in porodolfinx/verification.py "
+             "(pressure: max over nodes and outputs, relative to the load or p0; settlement: relative to the drained "
+             "value; flux, label, strain: relative). Orders between successive rows.\n"]
+    for title, table in tables.items():
+        refined, keys = table["refined"], table["keys"]
+        lines.append(f"\n## {title}\n")
+        lines.append("| " + refined + " | " + " | ".join(f"{k} | order" for k in keys) + " | seconds |")
+        lines.append("|---" * (2 + 2 * len(keys)) + "|")
+        for i, row in enumerate(table["rows"]):
+            cells = []
+            for k in keys:
+                order = table["orders"][k][i]
+                cells += [f"{row[k]:.3e}", "" if order is None else f"{order:.2f}"]
+            lines.append(f"| {row[refined]} | " + " | ".join(cells) + f" | {row['seconds']:.1f} |")
+    (RESULTS / f"{stem}.md").write_text("\n".join(lines) + "\n")
+
+
+if __name__ == "__main__":
+    main()
