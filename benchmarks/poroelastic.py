@@ -4,7 +4,7 @@ For each benchmark (porodolfinx.verification: Terzaghi, Mandel, flow through a l
 column's waves) and model, the errors under refinement in h (dt fixed small) and in dt (h fixed
 fine), with the observed orders. Writes benchmarks/results/poroelastic.{json,md}.
 
-    /usr/bin/python3 benchmarks/poroelastic.py            # serial (about 15 minutes on 2 cores)
+    /usr/bin/python3 benchmarks/poroelastic.py            # serial
     /usr/bin/python3 benchmarks/poroelastic.py --quick    # a smoke run of the same tables
 """
 
@@ -36,6 +36,8 @@ def run(case: str, **kwargs) -> dict:
 def orders(rows: list[dict], key: str, size: str) -> list:
     """log(e_coarse / e_fine) / log(refinement factor) between successive rows."""
     out = [None]
+    if size not in ("cells", "dt"):
+        return out * len(rows)
     for a, b in zip(rows, rows[1:]):
         factor = b[size] / a[size] if size == "cells" else a[size] / b[size]
         out.append(float(np.log(a[key] / b[key]) / np.log(factor)) if a[key] > 0 and b[key] > 0 else None)
@@ -46,8 +48,13 @@ STUDIES = {
     # (case, fixed arguments, refined argument, values, error keys)
     "terzaghi_h": ("terzaghi", {"dt": 0.025, "time_factor": 0.5}, "cells", [8, 16, 32], ["pressure", "settlement"]),
     "terzaghi_dt": ("terzaghi", {"cells": 64, "time_factor": 0.5}, "dt", [0.4, 0.2, 0.1], ["pressure", "settlement"]),
+    "terzaghi_dim": ("terzaghi", {"cells": 32, "dt": 0.05, "time_factor": 0.5}, "dim", [1, 2, 3],
+                     ["pressure", "settlement"]),
     "mandel_h": ("mandel", {"dt": 0.025, "time_factor": 0.15}, "cells", [4, 8, 16], ["pressure", "settlement"]),
-    "flow_h": ("flow", {"drop": 0.3, "friction": "kozeny_carman", "dt": 0.5}, "cells", [16, 32, 64],
+    "mandel_dt": ("mandel", {"cells": 16, "time_factor": 0.15}, "dt", [0.1, 0.05, 0.025], ["pressure", "settlement"]),
+    "mandel_3d_slab_h": ("mandel", {"dim": 3, "dt": 0.05, "time_factor": 0.15}, "cells", [4, 8],
+                         ["pressure", "settlement"]),
+    "flow_h": ("flow", {"friction": "kozeny_carman", "dt": 0.5}, "cells", [16, 32, 64],
                ["flux", "upstream_label", "pressure"]),
     "wave_h": ("wave", {"dt": 0.0125, "t_end": 20.0}, "cells", [50, 100, 200], ["arrival_time", "strain_trace",
                                                                                "displacement"]),
@@ -63,8 +70,9 @@ def main() -> None:
     for name, (case, fixed, refined, values, keys) in STUDIES.items():
         for kind in v.MODELS:
             rows = []
+            extra = {"drop": v.LARGE_DROP[kind]} if case == "flow" else {}
             for value in values[:2] if args.quick else values:
-                rows.append(run(case, kind=kind, **fixed, **{refined: value}))
+                rows.append(run(case, kind=kind, **fixed, **extra, **{refined: value}))
                 if comm.rank == 0:
                     print(f"{name} {kind} {refined}={value}: " + ", ".join(f"{k} {rows[-1][k]:.3e}" for k in keys),
                           flush=True)

@@ -20,15 +20,17 @@
 # (doubly incompressible; the compressible matrix: $\partial_x \sigma_e = 0$), $g u_f = q$.
 #
 # ## Weak form and faces
-# The full transient model is run to its steady state: upstream $\mu = P f(t)$ (or
-# $p = P f(t)$ weakly, with the total traction $-P n$), downstream $u_s = 0$, $\xi = 0$, $\mu = 0$.
+# The full transient model is run to its steady state: upstream $\mu = P f(t)$ (compressible
+# matrix: its projected $p = P f(t)$, with the total traction $-P n$), downstream $u_s = 0$,
+# $\xi = 0$, pore pressure 0.
 #
 # ## Reference (porodolfinx.analytical.SteadyFlow)
 # The nonlinear 1D steady state integrated by quadrature, independently of the weak form:
 # $q = \frac1L\int_0^P g(p)^2 / K(g(p))\,dp$, with $g(p)$ from the uniform total stress.
 #
 # ## Parameters
-# $L = 1$, $g_0 = 0.5$, $K(g_0) = 10$, $\alpha = \beta = 1$; P = 1e-3 (small) and 0.3 (large).
+# $L = 1$, $g_0 = 0.5$, $K(g_0) = 10$, $\alpha = \beta = 1$; P = 1e-3 (small) and 0.3 (large; 0.1 for
+# the compressible matrix, whose pores open under the drop).
 
 # +
 import argparse
@@ -40,7 +42,7 @@ import numpy as np
 from porodolfinx.analytical import SteadyFlow
 from porodolfinx.interval import solve_interval
 from porodolfinx.parallel import root_print, world
-from porodolfinx.verification import MODELS, flow_config, flow_errors
+from porodolfinx.verification import LARGE_DROP, MODELS, flow_config, flow_errors
 
 parser = argparse.ArgumentParser(description="steady flow through a porous layer")
 parser.add_argument("--output", type=Path, default=Path("output/flow_through"))
@@ -48,9 +50,9 @@ parser.add_argument("--quick", action="store_true", help="coarse mesh (for the t
 args = parser.parse_args(sys.argv[1:] if __name__ == "__main__" else [])
 
 CELLS, DT = (32, 1.0) if args.quick else (64, 0.5)
-SMALL, LARGE = 1e-3, 0.3
+SMALL = 1e-3
 CASES = [(kind, friction, drop) for kind in MODELS for friction in ("constant", "kozeny_carman")
-         for drop in (SMALL, LARGE)]
+         for drop in (SMALL, LARGE_DROP[kind])]
 # at the large drop the profiles are steep (Kozeny-Carman, compressible matrix: the pores open 5x
 # Darcy's flux upstream); the pressure and the compaction converge at second order (2.5 %, 0.5 %
 # at 32, 64 cells), the flux through the support where the drag compacts the layer at first
@@ -84,7 +86,7 @@ if comm.rank == 0:
 
     fig, axes = plt.subplots(1, 2, figsize=(11, 4))
     for cfg, solution, errors in results:
-        if cfg.load.pressure_drop != LARGE:
+        if cfg.load.pressure_drop == SMALL:
             continue
         ref = SteadyFlow(cfg.model, cfg.domain.L, cfg.load.pressure_drop)
         x, p, s, g = ref.profile()
@@ -96,7 +98,7 @@ if comm.rank == 0:
             np.concatenate([[0.0], np.cumsum(0.5 * (s[1:] + s[:-1]) * np.diff(x))])
         axes[1].plot(x, X - x, lw=1, color=line.get_color())
         axes[1].plot(solution.x, solution.xi[-1], "o", ms=3, color=line.get_color(), label=label)
-    axes[0].set(xlabel="x / L", ylabel="pore pressure", title=f"drop {LARGE:g}: steady pressure")
+    axes[0].set(xlabel="x / L", ylabel="pore pressure", title="large drops: the steady pressure")
     axes[1].set(xlabel="x / L", ylabel="xi = X - x", title="the solid packed in by the drag")
     for ax in axes:
         ax.legend(fontsize=7)
@@ -110,7 +112,7 @@ if comm.rank == 0:
 if comm.rank == 0:
     for cfg, _solution, errors in results:
         for key, tolerance in TOLERANCE.items():
-            if key == "flux" and cfg.load.pressure_drop == LARGE:
+            if key == "flux" and cfg.load.pressure_drop != SMALL:
                 tolerance = LARGE_DROP_FLUX
             assert errors[key] < tolerance, (cfg.model.kind, cfg.model.friction, cfg.load.pressure_drop, key, errors)
         if cfg.load.pressure_drop == SMALL:

@@ -48,10 +48,10 @@ from porodolfinx.verification import MODELS, mandel_config, mandel_errors, mande
 
 parser = argparse.ArgumentParser(description="Mandel's problem")
 parser.add_argument("--output", type=Path, default=Path("output/mandel"))
-parser.add_argument("--quick", action="store_true", help="coarse mesh, the doubly incompressible model only")
+parser.add_argument("--quick", action="store_true", help="coarse mesh and time (for the test suite)")
 args = parser.parse_args(sys.argv[1:] if __name__ == "__main__" else [])
 
-CELLS, DT, TIME_FACTOR, KINDS = (8, 0.05, 0.1, MODELS[:1]) if args.quick else (16, 0.025, 0.3, MODELS)
+CELLS, DT, TIME_FACTOR, KINDS = (8, 0.05, 0.1, MODELS) if args.quick else (16, 0.025, 0.3, MODELS)
 TOLERANCE = 0.05 if args.quick else 0.02  # of p0 and of the drained settlement (the 2 % at 16 cells)
 # -
 

@@ -23,8 +23,12 @@ How each condition enters the weak form of :mod:`porodolfinx.forms`:
   flux . n = V.
 * Compressible matrix. The mixture's total stress is sigma_e (the fluid's -g grad p and the
   solid's +g grad p cancel), so a face with pore pressure P carries the total traction -P n
-  (``P n . v_s``, plus ``T n . v_s`` if loaded), and the fluid term is written in divergence
-  form there, ``-p div(g v_f) + P g v_f . n``: p = P holds weakly (p is algebraic in this model).
+  (``P n . v_s``, plus ``T n . v_s`` if loaded). The pore pressure the fluid feels is the
+  projection lam of p = dV/dg, and lam = P is the Dirichlet condition (its projection equation
+  is dropped on the face's dofs; p itself is algebraic in the state). Imposing p = P weakly
+  instead, by the fluid term in divergence form (``-lam div(g v_f) + P g v_f . n``), is stable
+  in 1D but not beside a plate: on Mandel's problem an undamped in-phase mode grew from the
+  drained side to 45 % of p0 by c t / a^2 = 0.15 (8 x 8 cells), faster for larger beta.
 
 Where a phase crosses a face (drained faces, the plate), the momentum it carries out,
 ``rho (u . n) u . v``, is added (the convective terms are integrated by parts).
@@ -145,21 +149,20 @@ class ColumnFaces:
         return self.msh.comm.allreduce(fem.assemble_scalar(one), op=MPI.SUM)
 
     def dirichlet(self, space, W) -> list:
-        """Velocity and label conditions, and (doubly incompressible) mu = P on the pressure faces."""
+        """Velocity and label conditions, and the pore pressure P on the pressure faces (the multiplier
+        mu, or the compressible matrix's projected p)."""
         conditions = tuple(BoundaryCondition(face, phase, kind) for face, face_kind in self.kinds.items()
                            for phase, kind in VELOCITY_CONDITIONS.get(face_kind, ()))
         setup = BoundarySetup(self.facet_tags, self.markers, conditions)
         bcs = dirichlet_conditions(space, self.msh, setup, self.doubly, W=W)
-        if self.doubly:
-            fdim = self.msh.topology.dim - 1
-            Q, _ = W.sub(FIELD_LAM).collapse()
-            for face in self.pressure_faces():
-                value = fem.Function(Q)
-                value.x.array[:] = self.load.factor(0.0) * self.pressure(face)
-                self._pressure_functions.append((value, self.pressure(face)))
-                dofs = fem.locate_dofs_topological((W.sub(FIELD_LAM), Q), fdim,
-                                                   self.facet_tags.find(self.markers[face]))
-                bcs.append(fem.dirichletbc(value, dofs, space.sub(FIELD_LAM)))
+        fdim = self.msh.topology.dim - 1
+        Q, _ = W.sub(FIELD_LAM).collapse()
+        for face in self.pressure_faces():
+            value = fem.Function(Q)
+            value.x.array[:] = self.load.factor(0.0) * self.pressure(face)
+            self._pressure_functions.append((value, self.pressure(face)))
+            dofs = fem.locate_dofs_topological((W.sub(FIELD_LAM), Q), fdim, self.facet_tags.find(self.markers[face]))
+            bcs.append(fem.dirichletbc(value, dofs, space.sub(FIELD_LAM)))
         return bcs
 
     def add_constraints(self, mpc, W, bcs) -> None:
@@ -220,9 +223,8 @@ class ColumnFaces:
                 terms.append(self.fraction * self.load.traction * ufl.dot(n, v_s) * ds)
             if kind in PRESSURE_FACES:
                 terms.append(fluid_out * ds)
-                if not self.doubly:
-                    P = self.fraction * self.pressure(face)
-                    terms.append((P * ufl.dot(n, v_s) - g * (lam - P) * ufl.dot(v_f, n)) * ds)
+                if not self.doubly:  # the total stress sigma_e carries the pore pressure: traction -P n
+                    terms.append(self.fraction * self.pressure(face) * ufl.dot(n, v_s) * ds)
             if kind in ("loaded", "drained"):
                 terms.append(solid_out * ds)
             if kind == "plate":

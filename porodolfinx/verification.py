@@ -62,8 +62,15 @@ def terzaghi_errors(cfg: Config, solution) -> dict:
     pressure = max(float(np.abs(solution.pressure[i] - ref.pressure(solution.x, tp[i])).max())
                    for i in range(len(tp)))
     settlement = max(abs(s - ref.settlement(t)) for s, t in zip(solution.timeseries["settlement"], solution.t))
+    # c_v from the run alone: late in the consolidation the settlement approaches its drained value
+    # T L / M_oed as exp(-pi^2 c_v t / (4 L^2)) (the first mode)
+    t = solution.t
+    gap = load * cfg.domain.L / ref.biot.oedometric - solution.timeseries["settlement"]
+    late = np.flatnonzero(np.array([ref.time_factor(s) for s in t]) >= 0.3)
+    c_v_fitted = float(-4 * cfg.domain.L ** 2 / np.pi ** 2 * np.polyfit(t[late], np.log(gap[late]), 1)[0]) \
+        if len(late) >= 2 else float("nan")
     return {"pressure": pressure / load, "settlement": settlement * ref.biot.oedometric / (load * cfg.domain.L),
-            "c_v": ref.biot.consolidation_1d, "skempton": ref.biot.skempton}
+            "c_v": ref.biot.consolidation_1d, "c_v_fitted": c_v_fitted, "skempton": ref.biot.skempton}
 
 
 # -- 2. Mandel ------------------------------------------------------------------------------
@@ -105,6 +112,11 @@ def mandel_errors(cfg: Config, solution) -> dict:
 
 
 # -- 3. steady flow through a layer -----------------------------------------------------------
+# the large drops (units of alpha): under the compressible matrix's drop the pores open upstream
+# (Kozeny-Carman: 1.4x Darcy's flux at 0.1); at 0.2 the friction there falls toward free water's
+# and Newton stalls during the ramp (step 17 of the default case, linear convergence)
+LARGE_DROP = {"doubly_incompressible": 0.3, "compressible_matrix": 0.1}
+
 def flow_config(kind: str = MODELS[0], friction: str = "constant", drop: float = 1e-3, cells: int = 32,
                 dt: float = 0.5, time_factor: float = 8.0, ramp: float = 10.0) -> Config:
     """Pressure ``drop`` at the drained upstream face (left), permeable support downstream (right),
