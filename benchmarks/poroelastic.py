@@ -52,8 +52,10 @@ STUDIES = {
                      ["pressure", "settlement"]),
     "mandel_h": ("mandel", {"dt": 0.025, "time_factor": 0.15}, "cells", [4, 8, 16], ["pressure", "settlement"]),
     "mandel_dt": ("mandel", {"cells": 16, "time_factor": 0.15}, "dt", [0.1, 0.05, 0.025], ["pressure", "settlement"]),
-    "mandel_3d_slab_h": ("mandel", {"dim": 3, "dt": 0.05, "time_factor": 0.15}, "cells", [4, 8],
-                         ["pressure", "settlement"]),
+    # Mandel's fields are uniform in z and linear in y: 2 cells across hold them (the 2D 16 x 2 mesh
+    # gives 2.1 % against 1.4 % on 16 x 16)
+    "mandel_3d_slab_h": ("mandel", {"dim": 3, "dt": 0.025, "time_factor": 0.15, "cross_cells": 2}, "cells",
+                         [8, 16, 32], ["pressure", "settlement"]),
     "flow_h": ("flow", {"friction": "kozeny_carman", "dt": 0.5}, "cells", [16, 32, 64],
                ["flux", "upstream_label", "pressure"]),
     "wave_h": ("wave", {"dt": 0.0125, "t_end": 20.0}, "cells", [50, 100, 200], ["arrival_time", "strain_trace",

@@ -38,10 +38,16 @@ def pressure_times(cfg: Config, t: np.ndarray) -> np.ndarray:
 
 
 # -- 1. Terzaghi ---------------------------------------------------------------------------
+# the load ramps of Terzaghi's column: the compressible matrix's in-phase wave has no friction to
+# damp it, and a 2-unit ramp leaves it at 8e-4 of the load (1.7e-4 with 8 units; 64 cells, dt 0.1)
+TERZAGHI_RAMP = {"doubly_incompressible": 2.0, "compressible_matrix": 8.0}
+
+
 def terzaghi_config(kind: str = MODELS[0], dim: int = 1, cells: int = 32, dt: float = 0.1,
-                    time_factor: float = 1.0, load: float = 1e-3, ramp: float = 2.0) -> Config:
+                    time_factor: float = 1.0, load: float = 1e-3, ramp: float | None = None) -> Config:
     """Fixed impermeable bottom (left, x = 0), loaded drained top (right, x = L = 1), free-slip
-    sides; up to T_v = c_v t / L^2 = ``time_factor``."""
+    sides; up to T_v = c_v t / L^2 = ``time_factor``; ``ramp`` default :data:`TERZAGHI_RAMP`."""
+    ramp = TERZAGHI_RAMP[kind] if ramp is None else ramp
     cfg = _base(kind, dim, cells, 2, dt, 1.0, 1.0, QUASI_STATIC,
                 {"left": "fixed", "right": "loaded", "sides": "free_slip" if dim > 1 else ""},
                 {"traction": load, "ramp": ramp})
@@ -75,15 +81,17 @@ def terzaghi_errors(cfg: Config, solution) -> dict:
 
 # -- 2. Mandel ------------------------------------------------------------------------------
 def mandel_config(kind: str = MODELS[0], dim: int = 2, cells: int = 8, dt: float = 0.05, time_factor: float = 0.15,
-                  force: float = 1e-3, ramp: float = 1.0) -> Config:
+                  force: float = 1e-3, ramp: float = 1.0, cross_cells: int | None = None) -> Config:
     """The quarter [0, 1]^2 (3D: the slab [0, 1]^3, free slip at z = 0 and 1): symmetry planes
     left and bottom (free slip), drained right side, rigid plate on top carrying ``force`` (3D:
-    per unit thickness), up to c t / a^2 = ``time_factor``."""
+    per unit thickness), up to c t / a^2 = ``time_factor``. ``cells`` along x, ``cross_cells``
+    (default ``cells``) across: Mandel's pressure does not depend on y and his displacements are
+    linear in y, so the P2 space holds them exactly across and 2 cells there suffice."""
     boundary = {"left": "free_slip", "right": "drained", "bottom": "free_slip", "top": "plate"}
     if dim == 3:
         boundary.update(back="free_slip", front="free_slip")
-    cfg = _base(kind, dim, cells, cells, dt, 1.0, 1.0, QUASI_STATIC, boundary,
-                {"force": force, "ramp": ramp})
+    cfg = _base(kind, dim, cells, cells if cross_cells is None else cross_cells, dt, 1.0, 1.0, QUASI_STATIC,
+                boundary, {"force": force, "ramp": ramp})
     c = mandel_reference(cfg).consolidation
     steps = int(np.ceil(time_factor / c / dt / 10)) * 10
     return cfg.replace(time={"t_end": steps * dt}, output={"interval": steps * dt / 10})
