@@ -48,6 +48,10 @@ STUDIES = {
     # (case, fixed arguments, refined argument, values, error keys)
     "terzaghi_h": ("terzaghi", {"dt": 0.025, "time_factor": 0.5}, "cells", [8, 16, 32], ["pressure", "settlement"]),
     "terzaghi_dt": ("terzaghi", {"cells": 64, "time_factor": 0.5}, "dt", [0.4, 0.2, 0.1], ["pressure", "settlement"]),
+    # small strain (load 1e-5: the geometric nonlinearity's floor is 0.37 of the strain) on a fine
+    # mesh, so that the time error shows; the compressible matrix with a 16-unit ramp
+    "terzaghi_dt_linear": ("terzaghi", {"cells": 128, "time_factor": 0.5, "load": 1e-5}, "dt", [0.4, 0.2, 0.1, 0.05],
+                           ["pressure", "settlement"]),
     "terzaghi_dim": ("terzaghi", {"cells": 32, "dt": 0.05, "time_factor": 0.5}, "dim", [1, 2, 3],
                      ["pressure", "settlement"]),
     "mandel_h": ("mandel", {"dt": 0.025, "time_factor": 0.15}, "cells", [4, 8, 16], ["pressure", "settlement"]),
@@ -66,13 +70,19 @@ STUDIES = {
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true")
+    parser.add_argument("--only", nargs="+", choices=list(STUDIES), default=None,
+                        help="run these studies and merge them into the existing results")
     args = parser.parse_args()
     comm = MPI.COMM_WORLD
     tables = {}
     for name, (case, fixed, refined, values, keys) in STUDIES.items():
+        if args.only and name not in args.only:
+            continue
         for kind in v.MODELS:
             rows = []
             extra = {"drop": v.LARGE_DROP[kind]} if case == "flow" else {}
+            if name == "terzaghi_dt_linear" and kind == "compressible_matrix":
+                extra = {"ramp": 16.0}
             for value in values[:2] if args.quick else values:
                 rows.append(run(case, kind=kind, **fixed, **extra, **{refined: value}))
                 if comm.rank == 0:
@@ -87,6 +97,12 @@ def main() -> None:
     meta = {"machine": platform.node(), "processor": platform.processor() or platform.machine(), "ranks": comm.size,
             "command": "/usr/bin/python3 benchmarks/poroelastic.py" + (" --quick" if args.quick else "")}
     stem = "poroelastic_quick" if args.quick else "poroelastic"
+    if args.only and (RESULTS / f"{stem}.json").exists():  # merge, in the order of STUDIES
+        previous = json.loads((RESULTS / f"{stem}.json").read_text())["tables"]
+        merged = {**previous, **tables}
+        order = [f"{name} {kind}" for name in STUDIES for kind in v.MODELS]
+        tables = {key: merged[key] for key in order if key in merged}
+        meta["command"] = "/usr/bin/python3 benchmarks/poroelastic.py (" + ", ".join(args.only) + " rerun with --only)"
     (RESULTS / f"{stem}.json").write_text(json.dumps({"meta": meta, "tables": tables}, indent=1))
     lines = [f"# Poroelastic benchmarks: errors against the analytical solutions\n",
              f"`{meta['command']}` on {meta['ranks']} rank(s). Errors as defined in porodolfinx/verification.py "
