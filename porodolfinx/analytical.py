@@ -31,6 +31,7 @@ superposed by Duhamel's integral, in closed form for each exponential mode.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 
 import numpy as np
@@ -317,17 +318,19 @@ class Telegraph:
         q = y[:2 * self.terms].T.reshape(len(times), self.terms, 2)
         return q[:, :, 0], q[:, :, 1]
 
-    def solid_displacement(self, x, times):
-        """u(x, t), (len(times), len(x)); the solid label displacement is xi = -u at small strain."""
-        a, _ = self.solve(times)
+    def solid_displacement(self, x, times, amplitudes=None):
+        """u(x, t), (len(times), len(x)); the solid label displacement is xi = -u at small strain.
+        ``amplitudes``: :meth:`solve` at ``times``, if already computed."""
+        a, _ = self.solve(times) if amplitudes is None else amplitudes
         k, _ = self._modes()
         T = np.array([self._load(t)[0] for t in times])
         return -np.outer(T, x) / self.model.alpha + a @ np.sin(np.outer(k, x))
 
-    def bottom_strain(self, times):
+    def bottom_strain(self, times, amplitudes=None):
         """The solid's strain u_x at the fixed bottom x = 0 (alpha u_x is the effective stress
-        there: the wave's arrival and its reflection, which doubles it)."""
-        a, _ = self.solve(times)
+        there: the wave's arrival and its reflection, which doubles it). ``amplitudes``: as in
+        :meth:`solid_displacement`."""
+        a, _ = self.solve(times) if amplitudes is None else amplitudes
         k, _ = self._modes()
         T = np.array([self._load(t)[0] for t in times])
         return -T / self.model.alpha + a @ k
@@ -384,7 +387,7 @@ class SteadyFlow:
         _, g = self.state(p)
         return g ** 2 / float(friction_coefficient(self.model, g))
 
-    @property
+    @functools.cached_property
     def flux(self) -> float:
         return integrate.quad(self._integrand, 0.0, self.drop, epsabs=0, epsrel=1e-12)[0] / self.L
 
@@ -396,7 +399,8 @@ class SteadyFlow:
         states = np.array([self.state(p) for p in ps])
         return x, ps, states[:, 0], states[:, 1]
 
-    def upstream_label(self) -> float:
-        """X(0) = L - int_0^L s dx: the solid label at the upstream face (xi(0) = X(0))."""
-        x, _, s, _ = self.profile()
+    def upstream_label(self, profile=None) -> float:
+        """X(0) = L - int_0^L s dx: the solid label at the upstream face (xi(0) = X(0));
+        ``profile``: a result of :meth:`profile`, if already computed."""
+        x, _, s, _ = self.profile() if profile is None else profile
         return self.L - float(integrate.trapezoid(s, x))

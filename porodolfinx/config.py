@@ -182,6 +182,11 @@ FACES_3D = FACES_2D + ("back", "front")
 PRESSURE_FACES = ("loaded", "drained", "support")  # faces where the pore pressure is prescribed
 
 
+def column_faces(dim: int) -> tuple[str, ...]:
+    """The faces of the column of dimension ``dim``."""
+    return {1: FACES_1D, 2: FACES_2D, 3: FACES_3D}[dim]
+
+
 @dataclasses.dataclass(frozen=True)
 class BoundaryConfig:
     """Face conditions of the column ([domain] periodic = false).
@@ -225,7 +230,7 @@ class BoundaryConfig:
 
     def kinds(self, dim: int) -> dict[str, str]:
         """Face -> kind for a column of dimension ``dim``, ``sides`` expanded, defaults filled in."""
-        faces = {1: FACES_1D, 2: FACES_2D, 3: FACES_3D}[dim]
+        faces = column_faces(dim)
         out = {"left": self.left or "fixed", "right": self.right or "drained"}
         for face in faces[2:]:
             out[face] = getattr(self, face) or self.sides or "free_slip"
@@ -233,7 +238,7 @@ class BoundaryConfig:
 
     def check(self, dim: int) -> None:
         """Refuse faces the dimension does not have, a face given twice and a plate on several faces."""
-        faces = {1: FACES_1D, 2: FACES_2D, 3: FACES_3D}[dim]
+        faces = column_faces(dim)
         for face, kind in self.given().items():
             lateral = face == "sides" or face in FACES_3D[2:]
             _require(face in faces or (face == "sides" and dim > 1), "boundary", face, kind,

@@ -113,7 +113,7 @@ class ColumnFaces:
         self.fraction = fem.Constant(msh, PETSc.ScalarType(self.load.factor(0.0)))
         self.plate = next((face for face, kind in self.kinds.items() if kind == "plate"), None)
         for face, kind in self.kinds.items():
-            if kind in ("plate", "free_slip", "fixed"):
+            if kind in ("plate", "free_slip"):
                 facets = facet_tags.find(self.markers[face])
                 axes = facets_by_normal_axis(msh, facets, face)  # refuses faces not normal to an axis
                 if kind == "plate":
@@ -123,7 +123,7 @@ class ColumnFaces:
                                             f"normal to a coordinate axis (its facets are normal to axes {used})")
                     self.plate_axis = used[0]
         self.plate_area = self._area(self.plate) if self.plate else 0.0
-        self._pressure_functions = []  # (Function, full value) of the mu = P conditions
+        self._pressure_values = {}  # face -> (Function, full value) of its pore pressure condition
 
     # -- what the faces prescribe --------------------------------------------------------
     def pressure(self, face: str) -> float:
@@ -141,7 +141,7 @@ class ColumnFaces:
         """The loads at time ``t`` (the step midpoint)."""
         fraction = self.load.factor(t)
         self.fraction.value = fraction
-        for function, value in self._pressure_functions:
+        for function, value in self._pressure_values.values():
             function.x.array[:] = fraction * value
 
     def _area(self, face: str) -> float:
@@ -158,9 +158,11 @@ class ColumnFaces:
         fdim = self.msh.topology.dim - 1
         Q, _ = W.sub(FIELD_LAM).collapse()
         for face in self.pressure_faces():
-            value = fem.Function(Q)
-            value.x.array[:] = self.load.factor(0.0) * self.pressure(face)
-            self._pressure_functions.append((value, self.pressure(face)))
+            if face not in self._pressure_values:  # one Function per face, for W and the MPC's space alike
+                value = fem.Function(Q)
+                value.x.array[:] = self.load.factor(0.0) * self.pressure(face)
+                self._pressure_values[face] = (value, self.pressure(face))
+            value = self._pressure_values[face][0]
             dofs = fem.locate_dofs_topological((W.sub(FIELD_LAM), Q), fdim, self.facet_tags.find(self.markers[face]))
             bcs.append(fem.dirichletbc(value, dofs, space.sub(FIELD_LAM)))
         return bcs

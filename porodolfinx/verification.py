@@ -147,16 +147,17 @@ def flow_errors(cfg: Config, solution) -> dict:
     t, drained = solution.t, solution.timeseries["drained_right"]
     start = int(np.argmin(np.abs(t - 0.7 * t[-1])))
     flux = float((drained[-1] - drained[start]) / (t[-1] - t[start]))
-    x, p, s, g = ref.profile()
+    profile = ref.profile()
+    x, p, _, _ = profile
     darcy = cfg.model.g0 ** 2 / cfg.model.K * cfg.load.pressure_drop / cfg.domain.L
-    X0 = ref.upstream_label()
+    X0 = ref.upstream_label(profile)
     fem_X0 = float(solution.xi[-1][0])
     compaction = -X0  # the reference length of solid the drag packed into the layer
     return {"flux": abs(flux - ref.flux) / ref.flux, "flux_vs_darcy": abs(flux - darcy) / darcy,
             "reference_flux_vs_darcy": abs(ref.flux - darcy) / darcy,
             "upstream_label": abs(fem_X0 - X0) / max(abs(compaction), 1e-300),
             "pressure": float(np.abs(solution.pressure[-1] - np.interp(solution.x, x, p)).max()) / ref.drop,
-            "compaction": -X0}
+            "compaction": compaction}
 
 
 # -- 4. the column's waves ---------------------------------------------------------------------
@@ -196,11 +197,12 @@ def wave_errors(cfg: Config, solution) -> dict:
     ref = wave_reference(cfg)
     static_strain = cfg.load.traction / cfg.model.alpha
     strain_fem = bottom_strain(solution, cfg.domain.L / cfg.domain.cells)
-    strain_ref = ref.bottom_strain(solution.t)
+    amplitudes = ref.solve(solution.t)  # the modal ODEs, integrated once for both comparisons
+    strain_ref = ref.bottom_strain(solution.t, amplitudes)
     t_fem, t_ref = (arrival(solution.t, s, 0.5 * static_strain) for s in (strain_fem, strain_ref))
     behind = t_ref + cfg.load.ramp
     amplitude_fem, amplitude_ref = (float(np.interp(behind, solution.t, s)) for s in (strain_fem, strain_ref))
-    xi_ref = -ref.solid_displacement(solution.x, solution.t)
+    xi_ref = -ref.solid_displacement(solution.x, solution.t, amplitudes)
     return {"arrival_time": abs(t_fem - t_ref) / t_ref, "amplitude": abs(amplitude_fem - amplitude_ref) / static_strain,
             "strain_trace": float(np.abs(strain_fem - strain_ref).max()) / static_strain,
             "displacement": float(np.abs(solution.xi - xi_ref).max()) / (static_strain * cfg.domain.L),
