@@ -7,8 +7,11 @@ between the two final states is recorded. Time: omega = 8 to t = 0.16 with dt = 
 ... 0.005 on one mesh; the orders come from the differences of successive final
 states (the spatial error cancels) and are given next to the errors against the exact
 fields; label amplitude 0.04 (2D), 0.03 (3D). K = 1, g0 = 0.5, alpha = 1, shear = 0.5, muscle patch S0 = 0.2, W = 0.3.
+``--scheme bdf2`` runs the studies with BDF2 instead of the implicit midpoint rule
+(benchmarks/results/mms_bdf2.{json,md}: ``--scheme bdf2 --studies dt --output
+benchmarks/results/mms_bdf2.json``).
 
-    /usr/bin/python3 benchmarks/mms_convergence.py [--quick] [--kinds ...] [--dims ...] [--output FILE.json]
+    /usr/bin/python3 benchmarks/mms_convergence.py [--quick] [--kinds ...] [--dims ...] [--scheme S] [--output FILE.json]
     /usr/bin/python3 benchmarks/mms_convergence.py --merge A.json B.json --output FILE.json
 
 (the second form joins the results of runs split by model, e.g. one per core).
@@ -39,11 +42,14 @@ from porodolfinx.timestepping import SolverError  # noqa: E402
 KINDS = ("doubly_incompressible", "compressible_matrix")
 
 
+SCHEME = {"name": "midpoint"}  # set from --scheme
+
+
 def config(kind: str, dim: int, dt: float, steps: int, solver: str) -> Config:
     return config_from_dict({
         "model": {"kind": kind, "K": 1.0, "g0": 0.5, "alpha": 1.0, "shear": 0.5},
         "muscle": {"kind": "patch", "S0": 0.2, "W": 0.3, "T": 1.0},
-        "domain": {"dim": dim}, "time": {"t_end": dt * steps, "dt": dt}, "output": {"interval": dt * steps},
+        "domain": {"dim": dim}, "time": {"t_end": dt * steps, "dt": dt, "scheme": SCHEME["name"]}, "output": {"interval": dt * steps},
         "solver": {"linear_solver": solver, "atol": 1e-11, "rtol": 1e-11}}, Config)
 
 
@@ -115,7 +121,8 @@ def time_study(kind, dim, cells, steps_list, comm, solver="block"):
             print(f"{kind} {dim}D dt: {t_end / steps:g}, " + ", ".join(f"{k} {v:.2e}" for k, v in runs[-1].errors.items()),
                   flush=True)
     differences = [difference_norms(a, b) for a, b in zip(runs, runs[1:])]
-    return dict(kind=kind, dim=dim, study="dt", ranks=comm.size, amplitude=solution.amplitude, cells=cells, solver=solver, dt=[t_end / s for s in steps_list],
+    return dict(kind=kind, dim=dim, study="dt", ranks=comm.size, amplitude=solution.amplitude, cells=cells, solver=solver,
+                scheme=SCHEME["name"], dt=[t_end / s for s in steps_list],
                 errors={f: [r.errors[f] for r in runs] for f in FIELD_NAMES},
                 differences={f: [d[f] for d in differences] for f in FIELD_NAMES},
                 orders={f: orders([d[f] for d in differences], [2.0] * (len(differences) - 1)) for f in FIELD_NAMES})
@@ -127,10 +134,11 @@ def ranks(record) -> str:
 
 def markdown(results, machine, command):
     lines = [f"Machine: {machine}. Command: `{command}`.",
-             "Design orders (P2/P1 Taylor-Hood, implicit midpoint): labels 3, velocities 2 (no viscosity in either "
-             "phase: no elliptic gain for the velocities), mu 2, time 2.",
-             "The multiplier sits at t_end - dt/2, so the differences of successive dt runs carry the O(dt) shift of "
-             "its time: its dt column measures that shift, not the scheme's order.", ""]
+             f"Time scheme: {SCHEME['name']}. Design orders (P2/P1 Taylor-Hood): labels 3, velocities 2 (no viscosity in "
+             "either phase: no elliptic gain for the velocities), mu 2, time 2.",
+             "With the implicit midpoint rule the multiplier sits at t_end - dt/2, so the differences of successive dt "
+             "runs carry the O(dt) shift of its time: its dt column measures that shift, not the scheme's order "
+             "(BDF2's multiplier belongs to t_end).", ""]
     for r in results:
         if r["study"] == "failed":
             lines += [f"### {r['kind']}, {r['dim']}D: a study failed: {r['failure']}", ""]
@@ -148,7 +156,8 @@ def markdown(results, machine, command):
                              + f"{r['block_vs_mumps_relative'][f]:.1e} |")
             lines += ["", "Krylov iterations per Newton step (mean): " + ", ".join(f"{k:.1f}" for k in r["krylov_mean"]), ""]
         else:
-            lines += [f"### {r['kind']}, {r['dim']}D, {r['cells']} cells, dt = {r['dt']} ({r.get('solver', 'block')}), "
+            lines += [f"### {r['kind']}, {r['dim']}D, {r['cells']} cells, dt = {r['dt']} ({r.get('solver', 'block')}, "
+                      f"{r.get('scheme', 'midpoint')}), "
                       f"label amplitude {r.get('amplitude', 0.08)}{ranks(r)}", "",
                       "| field | L2 errors vs exact | successive differences | observed orders |", "|---|---|---|---|"]
             for f in FIELD_NAMES:
@@ -173,11 +182,13 @@ def main():
     parser.add_argument("--time-solver", choices=("block", "mumps"), default="block",
                         help="linear solver of the dt study (the compressible model's block preconditioner lacks the "
                              "pore-pressure stiffness and is slow at dt = 0.04)")
+    parser.add_argument("--scheme", choices=("midpoint", "bdf2"), default="midpoint", help="the time scheme")
     parser.add_argument("--output", type=Path, default=REPO / "benchmarks" / "results" / "mms_convergence.json")
     args = parser.parse_args()
+    SCHEME["name"] = args.scheme
     comm = MPI.COMM_WORLD
     machine = f"{platform.node()} ({platform.machine()})" + ("" if args.merge else f", {comm.size} rank(s)")
-    command = "/usr/bin/python3 benchmarks/mms_convergence.py" + (" --quick" if args.quick else "")
+    command = " ".join(["/usr/bin/python3 benchmarks/mms_convergence.py"] + sys.argv[1:])
     if args.merge:
         results = [r for path in args.merge for r in json.loads(path.read_text())]
         results.sort(key=lambda r: (KINDS.index(r["kind"]), r["dim"], r["study"] != "h"))
@@ -193,6 +204,8 @@ def main():
     time_cells = {2: 8, 3: 3} if args.quick else {2: 16, 3: 4}
     # 3D: the coarse cube leaves 0 < g < 1 at dt = 0.04 with omega = 8, so it starts at 0.02
     steps = {2: [4, 8, 16] if args.quick else [4, 8, 16, 32], 3: [8, 16, 32]}
+    if args.scheme == "bdf2" and not args.quick:  # BDF2 reaches its order later (tests/test_schemes.py)
+        steps[2] = [8, 16, 32, 64]
     results = []
     for kind in args.kinds:
         for dim in args.dims:

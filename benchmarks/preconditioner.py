@@ -4,7 +4,9 @@ The doubly incompressible model on the periodic unit square / cube
 [-1/2, 1/2] x [0, 1]^(d-1) (structured simplices, mu pinned at one interior vertex),
 driven by the muscle patch (S0 = 0.3 elastic moduli along x, width 0.25, decaying over
 one time unit), from rest, two implicit-midpoint steps with full Newton (stopped at
-residual 1e-8), every Krylov solve to relative tolerance 1e-8. Times
+residual 1e-8), every Krylov solve to relative tolerance 1e-8. The ``dt_long`` sweep takes dt
+from 1e-2 to 1e4 (the sneeze's quasi-static regime) with both time schemes (``scheme`` in the
+record), the patch decaying over max(1, 2 dt). Times
 are in units of the elastic wave time L sqrt(rho/alpha) = 1. Every case runs in its own
 process (``mpirun -n RANKS``), so that the peak resident memory is that case's own.
 
@@ -56,11 +58,15 @@ def run_case(spec: dict) -> dict:
 
     comm = MPI.COMM_WORLD
     dt, steps = spec["dt"], spec["steps"]
+    # the quasi-static sweep: the contraction lasts over the steps (T >= 2 dt), so that every
+    # step has work to do
+    muscle = dict(MUSCLE, T=max(MUSCLE["T"], 2 * dt)) if spec["sweep"] == "dt_long" else MUSCLE
     cfg = config_from_dict({
         "model": {"kind": "doubly_incompressible", "K": spec["K"], "g0": spec["g0"]},
-        "muscle": MUSCLE,
+        "muscle": muscle,
         "domain": {"dim": spec["dim"], "L": 0.5, "cells": spec["level"], "cross_cells": spec["level"], "width": 1.0},
-        "time": {"t_end": steps * dt, "dt": dt}, "output": {"interval": steps * dt},
+        "time": {"t_end": steps * dt, "dt": dt, "scheme": spec.get("scheme", "midpoint")},
+        "output": {"interval": steps * dt},
         "solver": {"linear_solver": spec["solver"], "atol": 1e-8, "rtol": 1e-10, "max_iterations": 12}}, Config)
     # every Krylov solve to 1e-8 relative, without the default floor at 1% of the Newton tolerance
     PETSc.Options().setValue(cfg.solver.prefix + "newton_ksp_atol", 0.0)
@@ -133,6 +139,11 @@ def study(quick: bool) -> list[dict]:
                                 sweep=name)
                     spec[name] = value
                     cases.append(spec)
+    # the quasi-static regime of the sneeze (its steps are 10^3-10^4 elastic times), both schemes
+    for dim, scheme in itertools.product((2, 3), ("midpoint", "bdf2")):
+        for dt in ([1e-2, 1e2, 1e4] if quick else [1e-2, 1e-1, 1.0, 10.0, 1e2, 1e3, 1e4]):
+            cases.append(dict(BASE, dim=dim, level=sweep_level[dim], solver="block", ranks=2, steps=steps,
+                              sweep="dt_long", scheme=scheme, dt=dt))
     return cases
 
 
@@ -155,7 +166,7 @@ def summary(records: list[dict], machine: str, command: str) -> str:
         runs = (" " + ", ".join(f"{t:.2f}" for t in r.get("linear_s_per_step_runs", [])) + " |"
                 if any("runs" in r for r in records) else "")
         lines.append(f"| {r['dim']} | {r['level']} | {r.get('unknowns', '')} | {r['dt']:g} | {r['K']:g} | {r['g0']:g} "
-                     f"| {r['solver']} | {r['ranks']} | {r.get('newton_steps', '')} | {r.get('krylov_its_mean', 0):.1f} "
+                     f"| {r['solver']}{' (' + r['scheme'] + ')' if 'scheme' in r else ''} | {r['ranks']} | {r.get('newton_steps', '')} | {r.get('krylov_its_mean', 0):.1f} "
                      f"| {r.get('krylov_its_max', '')} | {r.get('setup_s', 0):.1f} | {r.get('solve_s_per_step', 0):.2f} "
                      f"| {r.get('linear_s_per_step', 0):.2f} | {r.get('assembly_s_per_step', 0):.2f} "
                      f"| {r.get('peak_rss_mb', 0):.0f} | {r.get('failure', '')[:80]} |" + runs)
@@ -182,6 +193,13 @@ def summary(records: list[dict], machine: str, command: str) -> str:
                 its = [r["krylov_its_mean"] for r in sweep]
                 lines.append(f"- {dim}D {name} sweep: Krylov mean {min(its):.1f} to {max(its):.1f}, spread "
                              f"{max(its) / min(its):.2f}x (target <= 2x)")
+        for scheme in ("midpoint", "bdf2"):
+            sweep = [r for r in block if r["dim"] == dim and r["sweep"] == "dt_long" and r.get("scheme") == scheme]
+            if sweep:
+                its = [r["krylov_its_mean"] for r in sweep]
+                lines.append(f"- {dim}D dt sweep {sweep[0]['dt']:g} to {sweep[-1]['dt']:g} ({scheme}): Krylov mean "
+                             + ", ".join(f"{i:.1f}" for i in its) + f"; spread {max(its) / min(its):.2f}x "
+                             "(target: mean <= 30, spread <= 2x)")
     for dim in (2, 3):
         h_runs = [r for r in ok if r["dim"] == dim and r["sweep"] == "h"]
         for ranks in (1, 2):
@@ -239,7 +257,8 @@ def main():
     parser.add_argument("--repeat", type=int, default=1,
                         help="runs per case; the record is the one with the least linear time, and the times of "
                              "all runs are kept (this VM's timings vary by up to 30%% between runs)")
-    parser.add_argument("--sweeps", nargs="+", choices=("h", "dt", "K", "g0"), default=["h", "dt", "K", "g0"])
+    parser.add_argument("--sweeps", nargs="+", choices=("h", "dt", "K", "g0", "dt_long"), default=["h", "dt", "K", "g0"],
+                        help="dt_long: dt from 1e-2 to 1e4 (the quasi-static regime) with both time schemes")
     parser.add_argument("--solvers", nargs="+", choices=("block", "mumps"), default=["block", "mumps"])
     parser.add_argument("--levels", nargs="+", type=int, help="only the cases on these mesh levels")
     args = parser.parse_args()

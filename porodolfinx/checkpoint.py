@@ -8,7 +8,9 @@ to, t, dt, the number of ranks, the global size, the resolved configuration and 
 driver's own record (rows of the time series, step-integral totals, counters). Every file
 is written under a temporary name and renamed; meta.json is renamed only after the state, and older steps'
 files are removed after that, so a checkpoint is always complete. The implicit midpoint
-rule is a one-step scheme: the state at t_n is all it needs.
+rule is a one-step scheme: the state at t_n is all it needs; BDF2 also needs the state at
+t_{n-1} and the step between them (``history`` and ``history_dt`` in the state file, the
+stepper's :attr:`porodolfinx.timestepping.TimeStepper.history`; history_dt = 0: none).
 
 Dofs are matched by (field, component, coordinates), not by their local numbers: the mesh
 partition of a gmsh mesh is not reproducible from run to run. The restart must use the
@@ -28,10 +30,10 @@ from .io import atomic_path
 SUBDIR = "checkpoint"
 META = "meta.json"
 # the version of what a checkpoint holds; a checkpoint of another version is refused
-# (3: the profiles hold the pore pressure)
-LAYOUT = 3
+# (3: the profiles hold the pore pressure; 4: the state holds a multistep scheme's history)
+LAYOUT = 4
 META_KEYS = ("layout", "step", "t", "dt", "ranks", "global_size", "config", "driver")
-STATE_KEYS = ("keys", "coords", "values")
+STATE_KEYS = ("keys", "coords", "values", "history", "history_dt")
 
 
 class CheckpointError(ConfigError):
@@ -74,12 +76,14 @@ def write_checkpoint(outdir, stepper, config_text: str, driver_arrays: dict, dri
     directory = Path(outdir) / SUBDIR
     step = stepper.step_index
     indices, keys, coords = _dof_keys(stepper)
-    gathered = comm.gather((keys, coords, stepper.w.x.array[indices].copy()), root=0)
+    history, history_dt = stepper.history if stepper.history is not None else (np.zeros_like(stepper.w.x.array), 0.0)
+    gathered = comm.gather((keys, coords, stepper.w.x.array[indices].copy(), history[indices].copy()), root=0)
     if comm.rank == 0:
         directory.mkdir(parents=True, exist_ok=True)
-        keys, coords, values = (np.concatenate(part) for part in zip(*gathered))
+        keys, coords, values, history = (np.concatenate(part) for part in zip(*gathered))
         state, driver = _files(directory, step)
-        _write_npz(state, keys=keys, coords=coords, values=values, t=stepper.t, step=step)
+        _write_npz(state, keys=keys, coords=coords, values=values, history=history, history_dt=history_dt,
+                   t=stepper.t, step=step)
         _write_npz(driver, **driver_arrays)
         meta = dict(layout=LAYOUT, step=step, t=stepper.t, dt=float(stepper.dt.value), ranks=comm.size,
                     global_size=stepper.w.vector.getSize(), config=config_text, driver=driver_scalars)
@@ -176,22 +180,28 @@ def restore_checkpoint(outdir, stepper, meta: dict) -> dict:
     saved = None
     if comm.rank == 0:
         with np.load(_files(directory, meta["step"])[0]) as data:
-            saved = (data["keys"], data["coords"], data["values"])
-    saved_keys, saved_coords, saved_values = comm.bcast(saved, root=0)
+            saved = (data["keys"], data["coords"], data["values"], data["history"], float(data["history_dt"]))
+    saved_keys, saved_coords, saved_values, saved_history, history_dt = comm.bcast(saved, root=0)
     scale = max(1.0, float(np.abs(saved_coords).max()))
-    lookup = dict(zip(_rounded(saved_keys, saved_coords, scale), saved_values))
+    positions = dict(zip(_rounded(saved_keys, saved_coords, scale), range(len(saved_keys))))
     indices, keys, coords = _dof_keys(stepper)
     try:
-        values = np.array([lookup[key] for key in _rounded(keys, coords, scale)])
+        where = np.array([positions[key] for key in _rounded(keys, coords, scale)], dtype=np.int64)
         missing = 0
     except KeyError:
         missing = 1
     if comm.allreduce(missing):
         raise CheckpointError(f"--restart {outdir}: the checkpoint's dofs do not match this mesh")
-    stepper.w.x.array[indices] = values
+    stepper.history = None
+    if history_dt > 0.0:
+        stepper.w.x.array[indices] = saved_history[where]
+        stepper.impose_constraints()
+        stepper.history = (stepper.w.x.array.copy(), history_dt)
+    stepper.w.x.array[indices] = saved_values[where]
     stepper.impose_constraints()
     stepper.t, stepper.step_index = float(meta["t"]), int(meta["step"])
     stepper.set_dt(float(meta["dt"]))
+    stepper.align_loads_time()
     arrays = {}
     if comm.rank == 0:
         with np.load(_files(directory, meta["step"])[1]) as data:

@@ -58,8 +58,9 @@ class ColumnBox(PeriodicBox):
         return values + [StateValue(f"flux_{face}", integral(form)) for face, form in self._fluxes.items()]
 
     def step_integrals(self):
-        # the fluxes are end-state rates: the trapezoid rule integrates them consistently
-        return super().step_integrals() + [StepIntegral(f"drained_{face}", integral(form), rule="trapezoid")
+        # the fluxes are end-state rates: the trapezoid rule (BDF2: its own) integrates them consistently
+        rule = self.stepper.scheme.end_rate_rule
+        return super().step_integrals() + [StepIntegral(f"drained_{face}", integral(form), rule=rule)
                                            for face, form in self._fluxes.items()]
 
     def exports(self, outdir):

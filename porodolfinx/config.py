@@ -30,6 +30,7 @@ MUSCLE_KINDS = ("pulse", "travelling", "patch", "none")
 INITIAL_KINDS = ("rest", "gaussian", "mode")
 DERIVATIVE_KINDS = ("central", "spectral")
 INTEGRATORS = ("LSODA", "DOP853", "RK45", "BDF", "Radau")
+TIME_SCHEMES = ("midpoint", "bdf2")  # porodolfinx.schemes.SCHEMES
 
 
 class ConfigError(ValueError):
@@ -283,6 +284,9 @@ class TimeConfig:
     """End time and time step (dimensionless time).
 
     dt: the step of fixed-step solvers, the first step when ``adaptive``.
+    scheme (FEniCSx): "midpoint", the implicit midpoint rule (conserves momentum to round-off
+    and does not damp the elastic waves), or "bdf2", L-stable BDF2 (damps the stiff modes of
+    quasi-static runs, dt much larger than the elastic time); :mod:`porodolfinx.schemes`.
     adaptive (FEniCSx): step doubling; a step is accepted when the Richardson estimate
     |w(dt/2, dt/2) - w(dt)| / 3 <= tolerance |w|; rejected or failed steps are retried with
     a smaller dt at most ``max_retries`` times, never below ``dt_min``.
@@ -294,9 +298,11 @@ class TimeConfig:
     tolerance: float = 1e-5
     dt_min: float = 1e-8
     max_retries: int = 8
+    scheme: str = "midpoint"
 
     def __post_init__(self):
         _require_finite("time", self)
+        _require_choice("time", "scheme", self.scheme, TIME_SCHEMES)
         _require(self.t_end > 0.0, "time", "t_end", self.t_end, "must be > 0")
         _require(self.dt > 0.0, "time", "dt", self.dt, "must be > 0")
         _require(self.t_end >= self.dt, "time", "t_end", self.t_end, f"must be >= dt = {self.dt!r}")

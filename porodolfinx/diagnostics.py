@@ -8,7 +8,11 @@ Each is one collective number per evaluation, computed from the time stepper:
   section, the work of the muscles), accumulated after every accepted step by the rule the
   rate is consistent with: ``"midpoint"`` for a rate assembled at the step midpoint (forms on
   the new and previous state), ``"trapezoid"`` for a rate of the end state (constraints that
-  hold at the step ends), averaged over the step's two ends.
+  hold at the step ends), averaged over the step's two ends, and ``"bdf2"`` for an end-state
+  rate of a BDF2 run: the integral I is advanced by the scheme itself,
+  a0 I^{n+1} + a1 I^n + a2 I^{n-1} = dt R^{n+1}, i.e. dI^{n+1} = (dt R^{n+1} + a2 dI^n) / a0,
+  which is what BDF2 does to a linear functional of the state (so a volume rate integrates to
+  the volume change the step made); its start step (TR-BDF2) is integrated by the trapezoid rule.
 
 A :class:`Column` gives an output column its scale (output unit per nondimensional unit) and
 unit, for scenarios that report in physical units.
@@ -19,7 +23,7 @@ from __future__ import annotations
 import dataclasses
 from typing import Callable
 
-RULES = ("midpoint", "trapezoid")
+RULES = ("midpoint", "trapezoid", "bdf2")
 
 
 def integral(form) -> Callable:
@@ -61,28 +65,48 @@ class StepIntegrals:
     """The running totals of a scenario's :class:`StepIntegral` s.
 
     ``increments(stepper, dt, ends)`` is pure: it returns the increments of one step and the end
-    rates the next trapezoid step starts from, so a step that is rejected later (adaptive step
-    doubling) leaves nothing behind.
+    rates the next trapezoid step starts from (for "bdf2": [rate, increment of the step]), so a
+    step that is rejected later (adaptive step doubling) leaves nothing behind. ``ends`` is the
+    driver's current carry, kept in checkpoints.
     """
 
     def __init__(self, integrals: list[StepIntegral]):
         self.integrals = list(integrals)
         self.totals = {i.name: 0.0 for i in self.integrals}
-        self.ends: dict[str, float] = {}
+        self.ends: dict = {}  # the carry of the last step taken (see increments)
 
-    def end_rates(self, stepper) -> dict[str, float]:
-        """The trapezoid rates at the current state (at the start, and after a restart)."""
-        return {i.name: i.rate(stepper) for i in self.integrals if i.rule == "trapezoid"}
+    def end_rates(self, stepper) -> dict:
+        """The carry at the current state, at the start of a run: the end rates (and for "bdf2" no
+        previous increment)."""
+        return {i.name: i.rate(stepper) if i.rule == "trapezoid" else [i.rate(stepper), None]
+                for i in self.integrals if i.rule != "midpoint"}
 
-    def increments(self, stepper, dt: float, ends: dict[str, float]) -> tuple[dict[str, float], dict[str, float]]:
-        new_ends = self.end_rates(stepper)
-        out = {}
+    def increments(self, stepper, dt: float, ends: dict) -> tuple[dict[str, float], dict]:
+        out, new_ends = {}, {}
+        coefficients = getattr(stepper, "last_step_coefficients", None)  # (a0, a2) of a BDF2 step
         for item in self.integrals:
             if item.rule == "midpoint":
                 out[item.name] = dt * item.rate(stepper)
-            else:  # the constraint holds at the step ends
+            elif item.rule == "trapezoid":  # the constraint holds at the step ends
+                new_ends[item.name] = item.rate(stepper)
                 out[item.name] = 0.5 * dt * (new_ends[item.name] + ends[item.name])
+            else:
+                rate = item.rate(stepper)
+                old_rate, previous = ends[item.name]
+                if coefficients is None or previous is None:
+                    out[item.name] = 0.5 * dt * (rate + old_rate)
+                else:
+                    a0, a2 = coefficients
+                    out[item.name] = (dt * rate + a2 * previous) / a0
+                new_ends[item.name] = [rate, out[item.name]]
         return out, new_ends
+
+    @staticmethod
+    def merged(ends: dict, increments: dict) -> dict:
+        """The carry after steps taken as one (step doubling's two halves): a "bdf2" item's
+        previous increment is then the sum of the halves, the step the history spans."""
+        return {name: [value[0], increments[name]] if isinstance(value, list) else value
+                for name, value in ends.items()}
 
     def add(self, increments: dict[str, float]) -> None:
         for name, value in increments.items():

@@ -113,6 +113,7 @@ class Driver:
             prepare_output(self.outdir, self.comm, config_text)
         start = time.perf_counter()
         self._say("building the mesh and compiling the forms")
+        sc.say = self._say
         self.stepper = sc.build(self.comm)
         self.integrals = StepIntegrals(sc.step_integrals())
         self.values = sc.state_values()
@@ -123,6 +124,7 @@ class Driver:
             saved = meta["driver"]
             self.rows[:] = saved["rows"]
             self.integrals.totals.update(saved["totals"])
+            self.integrals.ends = saved.get("ends") or {}
             self.counters.update(saved["counters"])
             for export in self.exports:
                 export.restore(arrays)
@@ -160,7 +162,7 @@ class Driver:
         arrays = {}
         for export in self.exports:
             arrays.update(export.checkpoint_arrays())
-        saved = dict(rows=self.rows, totals=self.integrals.totals, counters=self.counters)
+        saved = dict(rows=self.rows, totals=self.integrals.totals, counters=self.counters, ends=self.integrals.ends)
         where = write_checkpoint(self.outdir, self.stepper, self.config_text, arrays, saved)
         self.stepper.renew_jacobian()  # so that a restarted run repeats the uninterrupted one exactly
         return where
@@ -226,7 +228,7 @@ class Driver:
         st, schedule = self.stepper, self.schedule
         steps, every = schedule.steps, schedule.output_every
         fmt = schedule.format_time
-        ends = self.integrals.end_rates(st)
+        ends = self.integrals.ends or self.integrals.end_rates(st)
         taken = 0
         for n in range(st.step_index + 1, steps + 1):
             start = time.perf_counter()
@@ -241,6 +243,7 @@ class Driver:
             self.newton_per_step.append(report.iterations)
             increments, ends = self.integrals.increments(st, dt, ends)
             self.integrals.add(increments)
+            self.integrals.ends = ends
             if n % every == 0 or n == steps:
                 self._record(report.iterations, report.linear_iterations, dt, 0)
             for export in self.exports:
@@ -257,7 +260,7 @@ class Driver:
     def _adaptive_steps(self, line) -> tuple[bool, str, bool]:
         st, schedule = self.stepper, self.schedule
         fmt = schedule.format_time
-        ends = self.integrals.end_rates(st)
+        ends = self.integrals.ends or self.integrals.end_rates(st)
         taken = 0
         for target in output_times(schedule.t_end, schedule.output_interval)[1:]:
             tol = 1e-12 * max(1.0, target)
@@ -279,7 +282,7 @@ class Driver:
                 self.counters["newton_total"] += step.newton_iterations
                 self.newton_per_step.append(step.newton_iterations)
                 self.integrals.add(step.increments)
-                ends = step.ends
+                ends = self.integrals.ends = step.ends
                 taken += 1
                 self._progress(line, f"adaptive dt {fmt(step.dt)}, Newton {step.newton_iterations}, "
                                      f"{self.counters['rejected']} rejected")

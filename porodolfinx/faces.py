@@ -49,6 +49,7 @@ from petsc4py import PETSc
 
 from .boundary import BoundaryCondition, BoundaryError, BoundarySetup, dirichlet_conditions, facets_by_normal_axis
 from .config import PRESSURE_FACES, Config
+from .forms import measure
 
 FIELD_XI, FIELD_PHI, FIELD_U_F, FIELD_U_S, FIELD_LAM = range(5)
 FACE_MARKERS = {"left": 1, "right": 2, "bottom": 3, "top": 4, "back": 5, "front": 6}
@@ -100,7 +101,8 @@ class ColumnFaces:
     boundary terms of the residual and the load history.
 
     ``kinds``: face name -> kind; ``markers``: face name -> tag in ``facet_tags``. Loads are
-    applied at the step midpoint (:meth:`update`), as every other term of the scheme.
+    applied at the scheme's evaluation time (:meth:`update`; the step midpoint, or BDF2's t^{n+1}),
+    as every other term of the step.
     """
 
     def __init__(self, cfg: Config, msh, facet_tags, kinds: dict[str, str], markers: dict[str, int] = FACE_MARKERS):
@@ -109,7 +111,7 @@ class ColumnFaces:
         self.markers = {face: markers[face] for face in self.kinds}
         self.doubly = cfg.model.kind == "doubly_incompressible"
         self.load = cfg.load
-        self.ds = ufl.Measure("ds", domain=msh, subdomain_data=facet_tags)
+        self.ds = measure("ds", msh, cfg, facet_tags)
         self.fraction = fem.Constant(msh, PETSc.ScalarType(self.load.factor(0.0)))
         self.plate = next((face for face, kind in self.kinds.items() if kind == "plate"), None)
         for face, kind in self.kinds.items():
@@ -138,7 +140,7 @@ class ColumnFaces:
         return bool(self.pressure_faces())
 
     def update(self, t: float) -> None:
-        """The loads at time ``t`` (the step midpoint)."""
+        """The loads at time ``t`` (the scheme's evaluation time of the step)."""
         fraction = self.load.factor(t)
         self.fraction.value = fraction
         for function, value in self._pressure_values.values():
@@ -210,8 +212,8 @@ class ColumnFaces:
 
     # -- the weak form's boundary terms --------------------------------------------------
     def residual(self, model, mid, end, lam, tests):
-        """The boundary terms of the faces (see the module docstring); ``mid``/``end`` the midpoint
-        and end fields, ``lam`` the multiplier, ``tests`` (eta_s, eta_f, v_f, v_s, q)."""
+        """The boundary terms of the faces (see the module docstring); ``mid``/``end`` the fields at
+        the scheme's evaluation state and at the step end, ``lam`` the multiplier, ``tests`` (eta_s, eta_f, v_f, v_s, q)."""
         _eta_s, _eta_f, v_f, v_s, q = tests
         n = ufl.FacetNormal(self.msh)
         g = model.porosity(mid)

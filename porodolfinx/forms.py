@@ -15,12 +15,12 @@ Strong form (doubly incompressible, `expressions_explicit_doubly_incompress`,
 with 1 - g = (1 - g0(X)) det grad X and rho_s = rho_s0(X) det grad X (the fluid label is
 then passive, and p = dV/dg vanishes on that constraint for the potentials allowed with this
 model, so the g grad p terms are left out: :func:`porodolfinx.potentials.require_pressure_free`); material fields are functions of the label (:mod:`porodolfinx.materials`); the compressible matrix (`expressions_explicit_simple`) has no mu and
-g = g0 det grad Y. Time: implicit midpoint; the momenta are differenced as
-((rho u)^{n+1} - (rho u)^n) / dt with rho from the labels at each level, and every
-other term is evaluated at the midpoint state. Testing with a constant velocity
-(periodic domain) then gives exact discrete conservation of the total momentum.
-The constraint is imposed at t^{n+1} and tested as int flux . grad q (the flux is
-discontinuous); the multiplier (at the midpoint) enters the momenta as the adjoint.
+g = g0 det grad Y. Time (:mod:`porodolfinx.schemes`, implicit midpoint or BDF2): the momenta
+are differenced in conservation form, e.g. ((rho u)^{n+1} - (rho u)^n) / dt with rho from the
+labels at each level, and every other term is evaluated at the scheme's state (the midpoint,
+or t^{n+1}). Testing with a constant velocity (periodic domain) then gives exact discrete
+conservation of the total momentum. The constraint is imposed at t^{n+1} and tested as
+int flux . grad q (the flux is discontinuous); the multiplier enters the momenta as the adjoint.
 
 Boundaries: integrating the constraint by parts leaves flux . n = 0 as the natural
 condition wherever q is free; an open boundary (mu = 0, a Dirichlet condition that also
@@ -40,6 +40,19 @@ from .kinematics import LabelKinematics, porosity_from_fluid_label, solid_fracti
 from .materials import UniformMaterial
 from .muscle import LabelMuscle
 from .potentials import potential_from_config, require_pressure_free, stress_and_pressure
+
+
+def quadrature_degree(cfg: Config) -> int:
+    """The quadrature degree of every form of the model, cells and facets alike: ``[fem]
+    quadrature_degree``, or 4 k for elements of degree k."""
+    return cfg.fem.quadrature_degree or 4 * cfg.fem.degree
+
+
+def measure(kind: str, msh, cfg: Config, subdomain_data=None):
+    """``ufl.Measure(kind)`` at the model's :func:`quadrature_degree` (without it UFL estimates the
+    degree of the nonlinear integrands: hundreds of points per facet in 3D)."""
+    return ufl.Measure(kind, domain=msh, subdomain_data=subdomain_data,
+                       metadata={"quadrature_degree": quadrature_degree(cfg)})
 
 
 @dataclasses.dataclass(frozen=True)
@@ -100,9 +113,7 @@ class PorousModel:
         self.faces = faces
         self.dim = msh.geometry.dim
         self.dt = dt
-        k = cfg.fem.degree
-        degree = cfg.fem.quadrature_degree or 4 * k
-        self.dx = ufl.dx(domain=msh, metadata={"quadrature_degree": degree})
+        self.dx = measure("dx", msh, cfg)
         self.x = ufl.SpatialCoordinate(msh)
 
     # -- constitutive relations at one state --------------------------------------------
@@ -143,22 +154,33 @@ class PorousModel:
         return self.friction.coefficient(self.porosity(f))
 
     # -- residual -------------------------------------------------------------------
-    def residual(self, w, w_old):
-        """The implicit-midpoint residual F(w; w_old) tested with the mixed test functions."""
+    def residual(self, w, w_old, scheme, w_prev=None):
+        """The residual F(w; w_old, w_prev) of one step of ``scheme``
+        (:mod:`porodolfinx.schemes`; ``w_prev``, the state at t^{n-1}, for a multistep scheme),
+        tested with the mixed test functions."""
         new, old = Fields.of(w), Fields.of(w_old)
-        dt = self.dt
-        rates = Rates(
-            fluid_momentum=self.rho_f * (self.porosity(new) * new.u_f - self.porosity(old) * old.u_f) / dt,
-            solid_momentum=(self.solid_density(new) * new.u_s - self.solid_density(old) * old.u_s) / dt,
-            xi=(new.xi - old.xi) / dt, phi=(new.phi - old.phi) / dt)
-        return self.weak_form(rates, new.midpoint(old), new, new.lam, ufl.TestFunctions(w.function_space))
+        prev = Fields.of(w_prev) if w_prev is not None else old
+        return self.weak_form(self.step_rates(scheme, new, old, prev), scheme.evaluation(new, old), new, new.lam,
+                              ufl.TestFunctions(w.function_space))
+
+    def step_rates(self, scheme, new: Fields, old: Fields, prev: Fields) -> Rates:
+        """The differenced time derivatives of one step: momenta in conservation form (rho from
+        the labels at each level) and label displacements."""
+        def momenta(f):
+            return self.rho_f * self.porosity(f) * f.u_f, self.solid_density(f) * f.u_s
+
+        (mf_new, ms_new), (mf_old, ms_old), (mf_prev, ms_prev) = momenta(new), momenta(old), momenta(prev)
+        return Rates(fluid_momentum=scheme.rate(mf_new, mf_old, mf_prev, self.dt),
+                     solid_momentum=scheme.rate(ms_new, ms_old, ms_prev, self.dt),
+                     xi=scheme.rate(new.xi, old.xi, prev.xi, self.dt),
+                     phi=scheme.rate(new.phi, old.phi, prev.phi, self.dt))
 
     def weak_form(self, rates: "Rates", mid: Fields, end: Fields, lam, tests):
         """The equations tested with ``tests`` = (eta_s, eta_f, v_f, v_s, q): time derivatives
         ``rates``, every other term at the state ``mid``, the constraint at ``end``, and ``lam``
-        the multiplier (mu, or the projected pressure p), a midpoint quantity.
+        the multiplier (mu, or the projected pressure p), at the scheme's time.
 
-        The time step passes differences and the midpoint; a manufactured solution passes its
+        The time step passes differences and the scheme's state; a manufactured solution passes its
         exact derivatives and values (:mod:`porodolfinx.manufactured`), so both go through
         the same terms.
         """
@@ -179,8 +201,8 @@ class PorousModel:
         # labels: d_t X + grad X u_s = 0, d_t Y + grad Y u_f = 0 (`evolution_X`)
         F += (ufl.inner(rates.xi + H_s * mid.u_s, eta_s) + ufl.inner(rates.phi + H_f * mid.u_f, eta_f)) * dx
         if self.doubly:
-            # constraint at t^{n+1}, multiplier at the midpoint (as Crank-Nicolson for
-            # incompressible flow): the end-point velocities satisfy it, so they carry no
+            # constraint at t^{n+1}, multiplier at the scheme's time (with the midpoint rule as
+            # Crank-Nicolson for incompressible flow): the end-point velocities satisfy it, so they carry no
             # undamped (-1)^n constraint mode
             g_end = self.porosity(end)
             flux = g_end * end.u_f + (1 - g_end) * end.u_s
@@ -218,12 +240,9 @@ class PorousModel:
         kinetic = 0.5 * self.rho_f * g * ufl.inner(f.u_f, f.u_f) + 0.5 * self.solid_density(f) * ufl.inner(f.u_s, f.u_s)
         return (kinetic + self.stiffness(f) * self.potential.energy(b, g, self.reference_porosity(f))) * self.dx
 
-    def rate_forms(self, w, w_other=None):
+    def rate_forms(self, f: Fields):
         """Dissipation int K |u_f - u_s|^2 and muscle power int u_s . div s = -int s : grad u_s
-        (periodic), at the state w or at the midpoint of w and w_other."""
-        f = Fields.of(w)
-        if w_other is not None:
-            f = f.midpoint(Fields.of(w_other))
+        (periodic) at the state ``f``."""
         slip = f.u_f - f.u_s
         dissipation = self.friction_coefficient(f) * ufl.inner(slip, slip) * self.dx
         power = -ufl.inner(self.muscle_stress(f), ufl.grad(f.u_s)) * self.dx

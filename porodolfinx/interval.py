@@ -134,9 +134,10 @@ class PeriodicBox(Scenario):
         return self.stepper
 
     def step_integrals(self):
-        dissipation, power = self.stepper.midpoint_rate_forms
-        return [StepIntegral("work_dissipated", integral(dissipation)),
-                StepIntegral("work_muscle", integral(power))]
+        dissipation, power = self.stepper.step_rate_forms
+        rule = self.stepper.scheme.rate_rule
+        return [StepIntegral("work_dissipated", integral(dissipation), rule=rule),
+                StepIntegral("work_muscle", integral(power), rule=rule)]
 
     def exports(self, outdir):
         d = self.cfg.domain

@@ -8,8 +8,9 @@ Smooth exact fields on the box [-1/2, 1/2] x [0, 1]^(d-1) (any dimension),
 with trigonometric a, b, e, f, m that do not vanish on the boundary. The source of every
 equation is the continuous residual of the exact fields, in the same weak form as the
 time step (:meth:`porodolfinx.forms.PorousModel.weak_form`): the momenta's time
-derivatives exactly, every other term at the step midpoint, the constraint at the end
-of the step, the multiplier at the midpoint. The run starts deformed and at rest
+derivatives exactly, every other term at the scheme's evaluation time (the step midpoint,
+or BDF2's t^{n+1}), the constraint at the end of the step, the multiplier at the
+evaluation time. The run starts deformed and at rest
 (c(0) = 0): initial velocities that do not satisfy the discrete constraint would start
 an undamped oscillation (implicit midpoint does not damp stiff modes) whose amplitude
 converges erratically (measured with c = cos: u_s order 0.9 from 16 to 32 cells in 2D).
@@ -19,7 +20,7 @@ free). With A = 0.08 the label gradient reaches 0.5, so det grad X varies by +-4
 every nonlinear term matters. The muscle stress (`[muscle]`, e.g. the patch) is part
 of the residual and so of the source.
 
-Design orders (Taylor-Hood P2/P1, implicit midpoint): L2 errors O(h^3) for the labels,
+Design orders (Taylor-Hood P2/P1, either scheme): L2 errors O(h^3) for the labels,
 O(h^2) for the velocities (neither phase has viscosity: no elliptic gain) and for mu,
 O(dt^2) in time.
 """
@@ -145,8 +146,9 @@ class ManufacturedForcing:
             bcs.append(fem.dirichletbc(value, dofs, space.sub(i)))
         return bcs
 
-    def update(self, t_old: float, t_new: float) -> None:
-        self.t_mid.value = 0.5 * (t_old + t_new)
+    def update(self, t_eval: float, t_new: float) -> None:
+        """The times of the step's evaluated terms (the scheme's: the midpoint, or t_new) and its end."""
+        self.t_mid.value = t_eval
         self.t_new.value = t_new
         for value, expression in self._boundary_values.values():
             value.interpolate(expression)
@@ -164,7 +166,7 @@ def box_mesh(dim: int, cells: int, comm: MPI.Comm):
 
 @dataclasses.dataclass
 class ManufacturedRun:
-    """L2 errors at the end time (mu against its midpoint value) and solver counts."""
+    """L2 errors at the end time (mu against its value at the scheme's time) and solver counts."""
 
     cells: int
     dt: float
@@ -206,12 +208,14 @@ class ManufacturedBox(Scenario):
         return stepper
 
     def errors(self) -> dict[str, float]:
-        """L2 errors of the final state (mu against its exact value at the last step's midpoint)."""
+        """L2 errors of the final state (mu against its exact value at the scheme's multiplier time
+        of the last step: the midpoint, or the end)."""
         stepper, solution = self.stepper, self.solution
         msh = stepper.msh
         x = ufl.SpatialCoordinate(msh)
         exact_end = solution.fields(x, fem.Constant(msh, PETSc.ScalarType(stepper.t)))
-        exact_mid = solution.fields(x, fem.Constant(msh, PETSc.ScalarType(stepper.t - 0.5 * self.cfg.time.dt)))
+        t_lam = stepper.t - stepper.scheme.multiplier_lag * self.cfg.time.dt
+        exact_mid = solution.fields(x, fem.Constant(msh, PETSc.ScalarType(t_lam)))
         dx = ufl.dx(domain=msh, metadata={"quadrature_degree": 4 * self.cfg.fem.degree + 2})
         errors = {}
         for name, h, e in zip(FIELD_NAMES, Fields.of(stepper.w).values(), exact_end.values()):

@@ -1,20 +1,23 @@
 """Block preconditioner of the Newton systems (DESIGN.md section 6), built on PCFIELDSPLIT.
 
-The Jacobian of one implicit-midpoint step has the fields labels L = (xi, phi),
+The Jacobian of one step has the fields labels L = (xi, phi),
 velocities U = (u_f, u_s) and the multiplier (mu, or the projected pressure p). The
 preconditioner is a block lower-triangular (``multiplicative``) field split on a
 preconditioning matrix P assembled from its own forms:
 
 * labels: the Jacobian's own label block (mass / dt plus transport);
 * velocities: the velocity block of the Jacobian with the labels eliminated through
-  their linearised update, delta xi = -(dt/2) grad X delta u_s and delta phi = -(dt/2)
-  grad Y delta u_f (`evolution_X`). This carries the elastic stiffness (dt/4) C, the
-  friction and the inertia, and is solved by algebraic multigrid;
+  their linearised update, delta xi = -(theta/c) grad X delta u_s and delta phi =
+  -(theta/c) grad Y delta u_f (`evolution_X`; c the scheme's factor of the new level in
+  its rates, theta the new level's weight in the state the other terms are evaluated at:
+  1/dt and 1/2 for the midpoint rule, a0/dt and 1 for BDF2, :mod:`porodolfinx.schemes`).
+  This carries the elastic stiffness (theta^2/c) C, the friction and the inertia, and is
+  solved by algebraic multigrid;
 * mu (doubly incompressible): the Schur complement of the constraint
   div(g u_f + (1-g) u_s) = 0 (`eq_incompress_constraint`). With the local velocity block
-  A = [[rho_f g/dt + K/2, -K/2], [-K/2, rho_s/dt + K/2 + e k^2]], e = (dt/4) M_L (M_L the
-  longitudinal modulus) and b = (g, 1-g), its symbol S(k) = k^2 b.A^-1.b is a ratio of
-  quadratics in k^2, whose partial fractions give
+  A = [[rho_f g c + theta K, -theta K], [-theta K, rho_s c + theta K + e k^2]],
+  e = (theta^2/c) M_L (M_L the longitudinal modulus; midpoint: dt/4) and b = (g, 1-g), its
+  symbol S(k) = k^2 b.A^-1.b is a ratio of quadratics in k^2, whose partial fractions give
 
       S^-1 = (c0 L)^-1 + (n0/B M + gamma/B L)^-1,
 
@@ -189,7 +192,8 @@ class BlockPreconditioner:
         model = stepper.model
         self.doubly = model.doubly
         self.splits = SPLITS_DOUBLY if self.doubly else SPLITS_COMPRESSIBLE
-        mid = Fields.of(stepper.w).midpoint(Fields.of(stepper.w_old))
+        mid = stepper.evaluation_state()
+        self.scheme = stepper.scheme
         schur = self._schur_coefficients(model, mid) if self.doubly else None
         self.P_form = fem.form(self._preconditioner_form(model, stepper.jacobian, mid, schur))
         self.screened_form = fem.form(self._screened_form(model, stepper.w.function_space, schur)) if self.doubly else None
@@ -214,15 +218,18 @@ class BlockPreconditioner:
         return ufl.as_vector(values)
 
     def _preconditioner_form(self, model, J, mid: Fields, schur):
-        """P from the stepper's Jacobian ``J`` (a UFL form) at the midpoint state ``mid``."""
+        """P from the stepper's Jacobian ``J`` (a UFL form) at the scheme's state ``mid``."""
         dim = model.dim
         test, trial = sorted(J.arguments(), key=lambda argument: argument.number())
         d_xi, d_phi, d_uf, d_us, d_lam = ufl.split(trial)
         eta_s, eta_f, v_f, v_s, q = ufl.split(test)
         dt = model.dt
-        # the linearised label update of one step, with the transport of the increment left out
-        xi_eliminated = -0.5 * dt * model.solid(mid).H * d_us
-        phi_eliminated = -0.5 * dt * model.fluid(mid).H * d_uf
+        # the linearised label update of one step, with the transport of the increment left out:
+        # c delta xi + theta grad X delta u_s = 0 (c the rate's factor of the new level, theta the
+        # new level's weight in the evaluated state; midpoint: 1/dt and 1/2)
+        lag = self.scheme.new_weight / self.scheme.new_coefficient(dt)
+        xi_eliminated = -lag * model.solid(mid).H * d_us
+        phi_eliminated = -lag * model.fluid(mid).H * d_uf
         labels_only = self._components(dim, (d_xi, d_phi, None, None, None))
         form = ufl.replace(J, {trial: labels_only, test: self._components(dim, (eta_s, eta_f, None, None, None))})
         velocity_rows = self._components(dim, (None, None, v_f, v_s, None))
@@ -241,12 +248,14 @@ class BlockPreconditioner:
         return form
 
     def _schur_coefficients(self, model, mid):
-        """(c0, mass and Laplacian coefficients of the screened part) at the midpoint state."""
+        """(c0, mass and Laplacian coefficients of the screened part) at the scheme's state."""
         g = model.porosity(mid)
-        a_f = model.rho_f * g / model.dt
-        a_s = model.solid_density(mid) / model.dt
-        kappa = 0.5 * model.friction_coefficient(mid)
-        e = 0.25 * model.dt * longitudinal_modulus(model.cfg.model, model.dim) * model.stiffness(mid)
+        rate = self.scheme.new_coefficient(model.dt)  # midpoint: 1/dt; BDF2: a0/dt
+        theta = self.scheme.new_weight
+        a_f = model.rho_f * g * rate
+        a_s = model.solid_density(mid) * rate
+        kappa = theta * model.friction_coefficient(mid)
+        e = theta ** 2 / rate * longitudinal_modulus(model.cfg.model, model.dim) * model.stiffness(mid)
         n0 = g**2 * (a_s + kappa) + 2 * g * (1 - g) * kappa + (1 - g) ** 2 * (a_f + kappa)
         d0 = (a_f + kappa) * (a_s + kappa) - kappa**2
         c0 = n0 / d0

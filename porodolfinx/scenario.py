@@ -49,7 +49,8 @@ class Scenario:
 
     ``command``: the CLI subcommand that runs it (named in the "resume with" hint);
     ``label``: the progress line's label; ``restart_may_differ``: (section, key) pairs a
-    restarted run may change.
+    restarted run may change; ``say(text)``: a progress line of the set-up (the driver's, on
+    rank 0; silent by default), for the stages of a long :meth:`build`.
     """
 
     command = "run"
@@ -59,6 +60,7 @@ class Scenario:
     def __init__(self, cfg):
         self.cfg = cfg
         self.stepper = None
+        self.say = lambda text: None
 
     # -- what the scenario must provide ----------------------------------------------
     def build(self, comm):

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import time
 from pathlib import Path
 
 import numpy as np
@@ -134,7 +135,7 @@ def core_config(cfg: SneezeConfig, units: Units) -> Config:
                    alpha=1.0, beta=0.0, shear=m.shear_ratio, friction="kozeny_carman"),
         muscle=dict(kind="none"),
         domain=dict(dim=cfg.sponge.dim),
-        time=dict(t_end=cfg.end_time / units.time, dt=cfg.time.dt / units.time),
+        time=dict(t_end=cfg.end_time / units.time, dt=cfg.time.dt / units.time, scheme=cfg.time.scheme),
         output=dict(interval=cfg.output.interval / units.time),
         fem=dict(degree=degree, quadrature_degree=cfg.fem.quadrature_degree or 2 * degree),
         solver={f.name: getattr(cfg.solver, f.name) for f in dataclasses.fields(cfg.solver)},
@@ -205,9 +206,15 @@ class Sneeze(Scenario):
 
     def build(self, comm):
         cfg = self.cfg
+        start = time.perf_counter()
+        self.say("meshing the sponge (gmsh)" if not cfg.mesh.file else f"reading the mesh {cfg.mesh.file}")
         self.sponge = build_sponge_mesh(cfg.sponge, comm, self.markers, size_factor=cfg.mesh.size_factor,
                                         msh_file=cfg.mesh.file or cfg.mesh.save or None, reuse=bool(cfg.mesh.file))
         msh = self.msh = self.sponge.mesh
+        cells = comm.allreduce(msh.topology.index_map(msh.topology.dim).size_local)
+        self.say(f"mesh: {cells} cells in {time.perf_counter() - start:.1f} s; compiling the forms "
+                 "(minutes on the first run, then cached)")
+        start = time.perf_counter()
         geo, m = cfg.sponge, cfg.material
         self.tissue = lambda X: geo.body_indicator(X, UflSteps)  # noqa: E731
         rho = m.tissue_density / m.water_density
@@ -223,6 +230,7 @@ class Sneeze(Scenario):
                                    boundary=sneeze_boundary(self.sponge, cfg.boundary), material=material,
                                    muscle=self.muscle)
         self.diagnostics = SneezeDiagnostics(self.stepper, self.sponge, self.tissue, cfg.fem.degree - 1)
+        self.say(f"forms compiled and matrices set up in {time.perf_counter() - start:.1f} s")
         return self.stepper
 
     def state_values(self):

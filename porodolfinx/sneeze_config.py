@@ -14,7 +14,7 @@ from pathlib import Path
 
 from geometry.sponge import SpongeGeometry
 
-from .config import (FemConfig, SectionedConfig, SolverConfig, _require, _require_choice, _require_finite,
+from .config import (TIME_SCHEMES, FemConfig, SectionedConfig, SolverConfig, _require, _require_choice, _require_finite,
                      require_multiple_of_dt)
 
 
@@ -124,13 +124,17 @@ class BoundarySection:
 
 @dataclasses.dataclass(frozen=True)
 class SneezeTimeSection:
-    """t_end (s; 0: the whole protocol) and the fixed step dt (s)."""
+    """t_end (s; 0: the whole protocol), the fixed step dt (s) and the time scheme: "bdf2" (the
+    default; L-stable: the sneeze's steps are thousands of elastic times, where the midpoint
+    rule leaves the stiff modes alternating undamped) or "midpoint"."""
 
     t_end: float = 0.0
     dt: float = 10.0
+    scheme: str = "bdf2"
 
     def __post_init__(self):
         _require_finite("time", self)
+        _require_choice("time", "scheme", self.scheme, TIME_SCHEMES)
         _require(self.dt > 0, "time", "dt", self.dt, "must be > 0")
         _require(self.t_end >= 0, "time", "t_end", self.t_end, "must be >= 0 (0: the whole protocol)")
 

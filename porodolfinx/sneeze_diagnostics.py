@@ -16,7 +16,7 @@ import ufl
 from dolfinx import fem
 
 from .diagnostics import Column, StateValue, StepIntegral, integral
-from .forms import Fields
+from .forms import Fields, measure
 
 # the label map is a bijection of the box (walls to walls), so int f(X) det grad X is exactly
 # int f; only the quadrature of the sharp material fields limits it. 3D: 20 would mean 1771
@@ -36,8 +36,8 @@ class SneezeDiagnostics:
         dx = model.dx
         dx_volume = ufl.dx(domain=msh, metadata={"quadrature_degree": VOLUME_QUADRATURE_DEGREE[msh.geometry.dim]})
         markers = sponge.markers
-        dS = ufl.Measure("dS", domain=msh, subdomain_data=sponge.facet_tags)
-        ds = ufl.Measure("ds", domain=msh, subdomain_data=sponge.facet_tags)
+        dS = measure("dS", msh, model.cfg, sponge.facet_tags)
+        ds = measure("ds", msh, model.cfg, sponge.facet_tags)
         up = ufl.unit_vector(msh.geometry.dim - 1, msh.geometry.dim)
         n = ufl.FacetNormal(msh)
 
@@ -49,8 +49,10 @@ class SneezeDiagnostics:
             "solid_volume": fem.form((1 - g) * dx_volume),
             "sponge_solid": fem.form(chi * (1 - g) * dx_volume),
         }
-        # fluxes through the osculum section and the top's surface, at the step midpoint
-        mid = state.midpoint(Fields.of(stepper.w_old))
+        # fluxes through the osculum section and the top's surface, at the scheme's state of the step
+        # (the midpoint, or its end)
+        mid = stepper.step_state()
+        self.rule, self.end_rule = stepper.scheme.rate_rule, stepper.scheme.end_rate_rule
         g_mid = model.porosity(mid)
         self.osculum_flux = fem.form(ufl.avg(g_mid * ufl.dot(mid.u_f, up)) * dS(markers.osculum))
         self.outflow_flux = fem.form(g_mid * ufl.dot(mid.u_f, n) * ds(markers.bath_top))
@@ -80,11 +82,12 @@ class SneezeDiagnostics:
         return [StateValue(name, integral(form)) for name, form in self.volumes.items()]
 
     def step_integrals(self) -> list[StepIntegral]:
-        """In the order of the time series; the trapezoid rule where the constraint holds (step ends)."""
-        return [StepIntegral("expelled_volume", integral(self.osculum_flux)),
-                StepIntegral("outflow_volume", integral(self.consistent_outflow), rule="trapezoid"),
-                StepIntegral("outflow_surface_volume", integral(self.outflow_flux)),
-                StepIntegral("water_left_sponge", self.seepage_rate, rule="trapezoid")]
+        """In the order of the time series; the end-state rule (trapezoid, or BDF2's own) where the
+        constraint holds (step ends)."""
+        return [StepIntegral("expelled_volume", integral(self.osculum_flux), rule=self.rule),
+                StepIntegral("outflow_volume", integral(self.consistent_outflow), rule=self.end_rule),
+                StepIntegral("outflow_surface_volume", integral(self.outflow_flux), rule=self.rule),
+                StepIntegral("water_left_sponge", self.seepage_rate, rule=self.end_rule)]
 
 
 def sneeze_columns(units, dim: int) -> list[Column]:

@@ -1,4 +1,5 @@
-"""Implicit-midpoint time stepping with Newton's method (periodic meshes through dolfinx_mpc).
+"""Time stepping (implicit midpoint or BDF2, :mod:`porodolfinx.schemes`) with Newton's method
+(periodic meshes through dolfinx_mpc).
 
 dolfinx_mpc 0.5 has no NonlinearProblem, so Newton is written out: assemble the
 residual and Jacobian with the multi-point constraint, solve with a KSP configured under
@@ -21,10 +22,14 @@ from mpi4py import MPI
 from petsc4py import PETSc
 
 from .config import Config, require_multiple_of_dt
-from .forms import Fields, PorousModel
+from .diagnostics import StepIntegrals
+from .forms import Fields, PorousModel, measure
 from .preconditioner import BlockPreconditioner, InnerSolveError, block_options, reason_name
+from .schemes import time_scheme
 
 FIELD_NAMES = ("xi", "phi", "u_f", "u_s", "lam")
+START_STAGE = 2.0 - 2.0 ** 0.5  # gamma of the TR-BDF2 step that starts a multistep scheme
+MULTISTEP_MAX_GROWTH = 2.0  # dt / dt_prev of adaptive multistep steps (BDF2 is zero-stable below 2.414)
 ROUND_OFF_RESIDUAL = 1e-12  # below this, a stalled Newton residual counts as converged
 MUMPS_WORKSPACE_PERCENT = 200
 # MUMPS error codes (INFOG(1)) a Newton Jacobian can meet, from the MUMPS 5.5 users' guide
@@ -97,8 +102,11 @@ class TimeStepper:
     (e.g. :class:`porodolfinx.manufactured.ManufacturedForcing`) adds sources
     (``residual(model, tests)``) and boundary values (``boundary_conditions(V, W, doubly)``),
     refreshed by ``update(t_old, t_new)`` before every step; ``faces`` a
-    :class:`porodolfinx.faces.ColumnFaces` (loads, drained faces, a plate), updated at every step
-    midpoint.
+    :class:`porodolfinx.faces.ColumnFaces` (loads, drained faces, a plate). Muscles, faces and
+    forcing are updated to the scheme's evaluation time of every step (the midpoint, or t^{n+1}).
+
+    ``history`` is what a multistep scheme needs beyond the current state: (the dof values at
+    t^{n-1}, dt_prev), or None (the next step starts the scheme afresh).
     """
 
     def __init__(self, cfg: Config, msh, periodic=(), pin_point=None, boundary=None, material=None,
@@ -134,12 +142,15 @@ class TimeStepper:
         self.bcs = self._dirichlet(V, pin_point, doubly)
         self.w = fem.Function(V, name="state")
         self.w_old = fem.Function(V, name="previous_state")
+        self.scheme = time_scheme(cfg.time.scheme, msh)
+        self.w_prev = fem.Function(V, name="state_before_previous") if self.scheme.multistep else None
+        self.history = None
         self.dt = fem.Constant(msh, PETSc.ScalarType(cfg.time.dt))
         outflow = None
         if boundary is not None and boundary.open_tags:
-            outflow = ufl.Measure("ds", domain=msh, subdomain_data=boundary.facet_tags)(boundary.open_tags)
+            outflow = measure("ds", msh, cfg, boundary.facet_tags)(boundary.open_tags)
         self.model = PorousModel(cfg, msh, self.dt, material=material, muscle=muscle, outflow=outflow, faces=faces)
-        residual = self.model.residual(self.w, self.w_old)
+        residual = self.model.residual(self.w, self.w_old, self.scheme, self.w_prev)
         if forcing is not None:
             residual -= forcing.residual(self.model, ufl.TestFunctions(V))
         self.F = fem.form(residual)
@@ -184,6 +195,7 @@ class TimeStepper:
             pc.getFactorMatrix().setMumpsIcntl(14, MUMPS_WORKSPACE_PERCENT)
         self.t = 0.0
         self.step_index = 0
+        self.last_step_coefficients = None  # (a0, a2) of the last step if it was a BDF2 step
         self._factorised = False
         self.jacobian_updates = 0
         self.linear_iterations: list[int] = []  # Krylov iterations of every linear solve
@@ -229,8 +241,10 @@ class TimeStepper:
         self._M_s = [fem.form(a) for a in solid]
         self._E = fem.form(m.energy_form(self.w))
         self._M_scale = fem.form(m.momentum_scale_form(self.w))
-        self._rates = [fem.form(a) for a in m.rate_forms(self.w)]
-        self.midpoint_rate_forms = [fem.form(a) for a in m.rate_forms(self.w, self.w_old)]  # (dissipation, muscle power)
+        self._rates = [fem.form(a) for a in m.rate_forms(Fields.of(self.w))]
+        # (dissipation, muscle power) at the scheme's state of the last step, integrated over the
+        # steps by the rule self.scheme.rate_rule
+        self.step_rate_forms = [fem.form(a) for a in m.rate_forms(self.step_state())]
 
     def _compile_guards(self):
         """det grad X (= 1/J) and g at the DG_k nodes of every cell, for :meth:`check_state`."""
@@ -313,9 +327,19 @@ class TimeStepper:
             parts.append(values[np.lexsort(np.round(coordinates, 12).T[::-1])])
         return np.concatenate(parts)
 
-    def midpoint_rates(self) -> tuple[float, float]:
-        """(dissipation, muscle power) at the midpoint of the last step."""
-        return tuple(self.integral(f) for f in self.midpoint_rate_forms)
+    def step_state(self) -> Fields:
+        """The state (UFL) the diagnostic rates of a step are assembled at, to be integrated by the
+        rule ``self.scheme.rate_rule``: the midpoint of the last step (implicit midpoint, rule
+        "midpoint"), or the end state (BDF2, rule "bdf2")."""
+        return self.scheme.rate_state(Fields.of(self.w), Fields.of(self.w_old))
+
+    def evaluation_state(self) -> Fields:
+        """The state (UFL) the scheme evaluates the non-rate terms of the step at."""
+        return self.scheme.evaluation(Fields.of(self.w), Fields.of(self.w_old))
+
+    def step_rates(self) -> tuple[float, float]:
+        """(dissipation, muscle power) at :meth:`step_state`."""
+        return tuple(self.integral(f) for f in self.step_rate_forms)
 
     # -- state ---------------------------------------------------------------------
     def set_initial(self, field: int, values) -> None:
@@ -331,10 +355,10 @@ class TimeStepper:
         self.w.x.scatter_forward()
 
     def snapshot(self):
-        return self.w.x.array.copy(), self.t, self.step_index
+        return self.w.x.array.copy(), self.t, self.step_index, self.history
 
     def restore(self, snap) -> None:
-        array, self.t, self.step_index = snap
+        array, self.t, self.step_index, self.history = snap
         self.w.x.array[:] = array
 
     def renew_jacobian(self) -> None:
@@ -342,14 +366,12 @@ class TimeStepper:
         self._factorised = False
 
     def set_dt(self, dt: float) -> None:
-        if dt != float(self.dt.value):
-            self._factorised = False  # the Jacobian depends on dt
-        self.dt.value = dt
+        self._set_step_size(dt)  # the Jacobian depends on dt
 
     def differential_norm(self, array) -> float:
         """Global 2-norm over the owned dofs of the labels and velocities. The multiplier is
-        left out: it is algebraic and lives at the step midpoint, so one step and two half
-        steps place it at different times."""
+        left out: it is algebraic and, with the midpoint rule, lives at the step midpoint, so
+        one step and two half steps place it at different times."""
         if not hasattr(self, "_differential_dofs"):
             self._differential_dofs = self.owned_dofs(range(4))
         local = array[self._differential_dofs]
@@ -358,23 +380,78 @@ class TimeStepper:
     # -- one step ------------------------------------------------------------------
     def step(self) -> NewtonReport:
         """Advance by dt; raises :class:`SolverError` (state left at the last good step) when Newton
-        or a linear solve fails or the new state leaves the model's range (:meth:`check_state`)."""
+        or a linear solve fails or the new state leaves the model's range (:meth:`check_state`).
+
+        A multistep scheme without history starts with one TR-BDF2 step (:mod:`porodolfinx.schemes`):
+        an implicit midpoint stage to t + gamma dt, then a BDF2 stage to t + dt from t and that
+        stage; the history is then (the state at t, dt)."""
+        dt = float(self.dt.value)
+        self.last_step_coefficients = None
+        if not self.scheme.multistep or self.history is not None:
+            report = self._advance(dt, None if self.history is None else dt / self.history[1])
+            if self.scheme.multistep:
+                self.last_step_coefficients = self.scheme.step_coefficients()
+            return report
+        start = self.snapshot()
+        try:
+            first = self._advance(START_STAGE * dt, None)
+            second = self._advance((1 - START_STAGE) * dt, (1 - START_STAGE) / START_STAGE)
+        except SolverError:
+            self.restore(start)
+            raise
+        finally:
+            self._set_step_size(dt)
+        self.history = (start[0], dt)
+        self.step_index = start[2] + 1
+        return NewtonReport(first.iterations + second.iterations, second.residual,
+                            first.linear_iterations + second.linear_iterations)
+
+    def _set_step_size(self, dt: float) -> None:
+        if dt != float(self.dt.value):
+            self._factorised = False
+        self.dt.value = dt
+
+    def _advance(self, dt: float, ratio: float | None) -> NewtonReport:
+        """One step of size ``dt`` (the scheme's ratio dt / dt_prev, or None without history)."""
+        self._set_step_size(dt)
+        if self.scheme.multistep:
+            if ratio is not None:
+                self.w_prev.x.array[:] = self.history[0]
+            if self.scheme.set_ratio(ratio):
+                self._factorised = False  # the Jacobian depends on the scheme's coefficients
         self.w_old.x.array[:] = self.w.x.array
-        t_new = self.t + float(self.dt.value)
-        self.model.muscle.update(0.5 * (self.t + t_new))
-        if self.faces is not None:
-            self.faces.update(0.5 * (self.t + t_new))
+        t_new = self.t + dt
+        t_eval = self.scheme.evaluation_time(self.t, dt)
+        self._set_loads_time(t_eval)
         if self.forcing is not None:
-            self.forcing.update(self.t, t_new)
+            self.forcing.update(t_eval, t_new)
         try:
             report = self._newton()
             self.check_state()
         except SolverError:
             self.w.x.array[:] = self.w_old.x.array
             raise
+        if self.scheme.multistep:
+            self.history = (self.w_old.x.array.copy(), dt)
         self.t = t_new
         self.step_index += 1
+        self.align_loads_time()
         return report
+
+    def _set_loads_time(self, t: float) -> None:
+        self.model.muscle.update(t)
+        if self.faces is not None:
+            self.faces.update(t)
+
+    def align_loads_time(self) -> None:
+        """Set the muscles and face loads to the time the diagnostic rates of the current state
+        belong to: t itself where they are end-state rates (BDF2), the last step's midpoint
+        otherwise (as that step left them). Called after every step and after a restart, so that
+        a resumed run evaluates its rates as the uninterrupted one did."""
+        if self.scheme.rate_rule != "midpoint":
+            self._set_loads_time(self.t)
+        elif self.step_index > 0:
+            self._set_loads_time(self.t - 0.5 * float(self.dt.value))
 
     def _newton(self) -> NewtonReport:
         cfg = self.cfg.solver
@@ -457,9 +534,11 @@ class AdaptiveStep:
 
 
 def adaptive_advance(stepper: TimeStepper, dt: float, dt_limit: float, measure=None, ends=None) -> AdaptiveStep:
-    """One accepted step by step doubling (implicit midpoint is second order, so the
-    Richardson estimate of the error of the two half steps is their difference from the
-    full step over 3). Raises :class:`SolverError` after ``max_retries`` rejections.
+    """One accepted step by step doubling (both schemes are second order, so the Richardson
+    estimate of the error of the two half steps is their difference from the full step over 3).
+    Raises :class:`SolverError` after ``max_retries`` rejections. A multistep scheme continues
+    from the accepted step's two ends (spacing dt): the next full step's dt / dt_prev is then at
+    most 2, inside BDF2's zero-stability bound.
 
     ``measure(stepper, dt, ends) -> (increments, ends)`` (e.g.
     :meth:`porodolfinx.diagnostics.StepIntegrals.increments`) is called after each half step,
@@ -468,6 +547,8 @@ def adaptive_advance(stepper: TimeStepper, dt: float, dt_limit: float, measure=N
     start = stepper.snapshot()
     rejected = 0
     dt = min(dt, dt_limit)
+    if stepper.scheme.multistep and stepper.history is not None:
+        dt = min(dt, MULTISTEP_MAX_GROWTH * stepper.history[1])
     for _ in range(time_cfg.max_retries + 1):
         if dt < time_cfg.dt_min:
             break
@@ -493,6 +574,10 @@ def adaptive_advance(stepper: TimeStepper, dt: float, dt_limit: float, measure=N
         ratio = error / (time_cfg.tolerance * scale)
         factor = 0.9 * max(ratio, 1e-10) ** (-1.0 / 3.0)
         if ratio <= 1.0:
+            if stepper.scheme.multistep:
+                stepper.history = (start[0], dt)
+                if measure is not None:
+                    carry = StepIntegrals.merged(carry, increments)
             reports = [full] + halves
             return AdaptiveStep(dt=dt, dt_next=dt * min(2.0, factor),
                                 newton_iterations=sum(r.iterations for r in reports),

@@ -8,8 +8,9 @@ and returns the errors as a dict. Quasi-static cases use small densities (inerti
 the relaxation time m g0 / K is 1e-4 of the consolidation time) and a smooth load ramp resolved
 by 20 steps at the default dt: the implicit midpoint rule does not damp the stiff modes a load
 step would excite (an alternating error of about f'' dt^2 / 8 of the load history f), and the
-compressible matrix's in-phase wave has no friction to damp it. The pore pressure is the
-multiplier of the step midpoint, so it is compared with the reference at t - dt/2.
+compressible matrix's in-phase wave has no friction to damp it (the cases use the default
+scheme, the midpoint rule; BDF2 damps both). The pore pressure is the multiplier: with the
+midpoint rule it belongs to the step midpoint and is compared with the reference at t - dt/2.
 """
 
 from __future__ import annotations
@@ -33,8 +34,11 @@ def _base(kind: str, dim: int, cells: int, cross_cells: int, dt: float, t_end: f
 
 
 def pressure_times(cfg: Config, t: np.ndarray) -> np.ndarray:
-    """The times the recorded pore pressures belong to: the midpoint of the step before each output."""
-    return np.where(t > 0, t - 0.5 * cfg.time.dt, 0.0)
+    """The times the recorded pore pressures belong to: the scheme's multiplier time in the step
+    before each output (the midpoint rule's midpoint, BDF2's step end)."""
+    from .schemes import MULTIPLIER_LAG
+
+    return np.where(t > 0, t - MULTIPLIER_LAG[cfg.time.scheme] * cfg.time.dt, 0.0)
 
 
 # -- 1. Terzaghi ---------------------------------------------------------------------------

@@ -63,7 +63,7 @@ def run_box(comm, n, conditions, pin):
     flux_old = 0.0
     for _ in range(int(round(T_END / dt))):
         stepper.step()
-        dissipation, power = stepper.midpoint_rates()
+        dissipation, power = stepper.step_rates()
         work += dt * (power - dissipation)
         flux = integral(top_flux)
         outflow += 0.5 * dt * (flux + flux_old)

@@ -204,11 +204,13 @@ def test_bad_fem_config(text, words, shared_tmp_path, comm, capsys):
     assert not out.exists()
 
 
-def test_adaptive_steps_meet_the_tolerance_and_retry_rejected_steps(comm):
+@pytest.mark.parametrize("scheme", ["midpoint", "bdf2"])
+def test_adaptive_steps_meet_the_tolerance_and_retry_rejected_steps(scheme, comm):
     """Step doubling: the error against the reduced solution falls with the tolerance; a first
-    step far too large is rejected and retried, and the run still lands on every output time."""
+    step far too large is rejected and retried, and the run still lands on every output time.
+    BDF2 continues from the accepted step's two ends (dt / dt_prev <= 2)."""
     base = PULSE.replace(model=dict(kind="doubly_incompressible"), domain=dict(cells=128),
-                         time=dict(t_end=2.0, dt=0.4, adaptive=True))
+                         time=dict(t_end=2.0, dt=0.4, adaptive=True, scheme=scheme))
     ref = reference(base)
     errors = []
     for tolerance in (1e-3, 1e-4):
@@ -220,4 +222,6 @@ def test_adaptive_steps_meet_the_tolerance_and_retry_rejected_steps(comm):
         assert np.abs(ts["M"]).max() <= 1e-10 * ts["M_gross"].max()
         errors.append(xi_error(sol, ref, comm))
     assert errors[1] < 0.5 * errors[0], errors
-    assert errors[1] < 5e-4
+    # measured 7.2e-4 for BDF2: its local error estimates accumulate without the midpoint
+    # rule's cancellations
+    assert errors[1] < {"midpoint": 5e-4, "bdf2": 1e-3}[scheme], errors

@@ -153,6 +153,11 @@ def test_failed_run_keeps_outputs_and_a_checkpoint(shared_tmp_path, comm):
 RESTART_CASES = {
     "fixed": dict(time=dict(t_end=2.0, dt=0.1), output=dict(interval=0.5, checkpoint_every=5)),
     "adaptive": dict(time=dict(t_end=2.0, dt=0.05, adaptive=True, tolerance=1e-6), output=dict(interval=0.5)),
+    # BDF2's history (the state at t^{n-1} and dt_prev) goes through the checkpoint: restarting
+    # without it (a backward-Euler step) differs by 1e-4 of the fields
+    "bdf2": dict(time=dict(t_end=2.0, dt=0.1, scheme="bdf2"), output=dict(interval=0.5, checkpoint_every=5)),
+    "bdf2 adaptive": dict(time=dict(t_end=2.0, dt=0.05, adaptive=True, tolerance=1e-6, scheme="bdf2"),
+                          output=dict(interval=0.5)),
 }
 
 

@@ -29,7 +29,7 @@ def test_contraction_expels_water_and_recovers(coarse):
     k = int(np.argmin(np.abs(s["t"] - canal_end)))
     shrink = s["sponge_volume"][0] - s["sponge_volume"]
     assert shrink[k] > 0.02 * s["sponge_volume"][0]  # the body shrinks by > 2 % in the canal contraction
-    assert abs(s["water_left_sponge"][k] - shrink[k]) < 0.05 * shrink[k]  # the water leaves it (1.8 %)
+    assert abs(s["water_left_sponge"][k] - shrink[k]) < 0.05 * shrink[k]  # the water leaves it (2.5 %)
     # recovery: back toward the rest volume
     assert abs(shrink[-1]) < 0.1 * shrink[k]
     assert abs(s["water_left_sponge"][-1]) < 0.2 * s["water_left_sponge"][k]
@@ -52,27 +52,26 @@ def test_solid_volume_and_net_outflow(coarse):
     assert np.abs(s["outflow_surface_volume"]).max() < shrink
 
 
-def test_water_leaving_the_body_matches_its_shrinkage_better_on_finer_meshes(coarse, tmp_path_factory):
-    """Water that left the body (time integral of the seepage flux) against the decrease of its
-    volume at the end of the canal contraction: 1.8 % apart at size_factor 3, 1.0 % at 2; the
-    surface integral of the outflow through the top shrinks too (75 % -> 62 % of the decrease)."""
+def test_water_leaving_the_body_matches_its_shrinkage_better_at_smaller_steps(coarse, tmp_path_factory):
+    """Water that left the body (BDF2's own time integral of the seepage rate) against the
+    decrease of its volume at the end of the canal contraction: 2.5 % apart at dt = 20 s, 1.4 %
+    at 10 s, then 0.96 % and 0.84 % at 5 and 2.5 s (the mesh's floor; benchmarks/results/
+    sneeze_schemes.md), monotonically. Guards the L-stable scheme: with the implicit midpoint
+    rule the check is 1.8 % at 20 s and -4.8 % at 10 s (its stiff modes ring undamped)."""
     from mpi4py import MPI
 
     comm = MPI.COMM_WORLD
-    path = comm.bcast(str(tmp_path_factory.mktemp("finer")) if comm.rank == 0 else None)
-    finer = run_sneeze(COARSE.replace(mesh=dict(size_factor=2.0)), path, comm, progress=False, plots=False)
+    path = comm.bcast(str(tmp_path_factory.mktemp("halved")) if comm.rank == 0 else None)
+    halved = run_sneeze(COARSE.replace(time=dict(dt=10.0)), path, comm, progress=False, plots=False)
     p = COARSE.protocol
     canal_end = p.osculum_contraction_s + p.inflation_s + p.canal_contraction_s
-    mismatch, surface = [], []
-    for result in (coarse, finer):
+    mismatch = []
+    for result in (coarse, halved):
         s = result.series
         k = int(np.argmin(np.abs(s["t"] - canal_end)))
         shrink = s["sponge_volume"][0] - s["sponge_volume"][k]
-        mismatch.append(abs(s["water_left_sponge"][k] - shrink) / shrink)
-        surface.append(np.abs(s["outflow_surface_volume"]).max() / shrink)
-    assert mismatch[0] < 0.05
-    assert mismatch[1] < 0.7 * mismatch[0]
-    assert surface[1] < 0.9 * surface[0]
+        mismatch.append((s["water_left_sponge"][k] - shrink) / shrink)
+    assert 0 < mismatch[1] < 0.7 * mismatch[0] < 0.05, mismatch
 
 
 def test_zero_activation_stays_at_rest(tmp_path_factory):

@@ -1,0 +1,100 @@
+"""The sneeze's volume check against dt, for both time schemes.
+
+The coarse 2D sneeze (``[mesh] size_factor``, default 3), its whole 600 s protocol at each dt,
+with BDF2 and with the implicit midpoint rule. Measured at the end of the canal contraction
+(the largest shrinkage): the water that left the body (the seepage rate's time integral)
+against the decrease of the sponge volume, and the largest such mismatch over the run; the
+shrinkage itself; the solid volume drift; Newton iterations per step.
+
+At these steps (thousands of elastic times) the midpoint rule's stiff relaxation modes ring
+undamped, so its check depends on dt erratically; BDF2 damps them, and its check converges
+monotonically to the mesh's floor.
+
+    /usr/bin/python3 benchmarks/sneeze_schemes.py [--size-factor F] [--dts 20 10 5 2.5]
+
+writes benchmarks/results/sneeze_schemes.{json,md}. Serial; about 10 minutes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO))
+
+from mpi4py import MPI  # noqa: E402
+
+from porodolfinx.io import write_text  # noqa: E402
+from porodolfinx.sneeze import run_sneeze  # noqa: E402
+from porodolfinx.sneeze_config import SneezeConfig  # noqa: E402
+
+RESULTS = REPO / "benchmarks" / "results"
+COMM = MPI.COMM_WORLD
+
+
+def run(size_factor: float, dt: float, scheme: str) -> dict:
+    cfg = SneezeConfig().replace(mesh=dict(size_factor=size_factor), time=dict(dt=dt, scheme=scheme),
+                                 output=dict(interval=60.0))
+    with tempfile.TemporaryDirectory() as out:
+        start = time.perf_counter()
+        result = run_sneeze(cfg, COMM.bcast(out), COMM, progress=False, plots=False)
+        wall = time.perf_counter() - start
+    if not result.completed:
+        raise RuntimeError(result.message)
+    s = result.series
+    p = cfg.protocol
+    k = int(np.argmin(np.abs(s["t"] - (p.osculum_contraction_s + p.inflation_s + p.canal_contraction_s))))
+    shrink_series = s["sponge_volume"][0] - s["sponge_volume"]
+    shrink = float(shrink_series[k])
+    return dict(scheme=scheme, dt=dt, size_factor=size_factor, shrinkage=shrink,
+                mismatch=float((s["water_left_sponge"][k] - shrink) / shrink),
+                max_mismatch=float(np.abs(s["water_left_sponge"] - shrink_series).max() / shrink),
+                solid_drift=float(np.abs(s["solid_volume"] - s["solid_volume"][0]).max() / s["solid_volume"][0]),
+                expelled=float(s["expelled_volume"][k]), newton_mean=float(np.mean(result.newton_per_step)),
+                wall_s=wall)
+
+
+def markdown(records: list[dict], meta: dict) -> str:
+    lines = [f"Machine: {meta['machine']}, {meta['ranks']} rank(s). Command: `{meta['command']}`.", "",
+             "Coarse 2D sneeze, the whole protocol. At the end of the canal contraction: (water that left the "
+             "body - shrinkage) / shrinkage, its largest magnitude over the run, the shrinkage (mm^2 per mm depth), "
+             "the solid volume drift, Newton iterations per step, wall time.", "",
+             "| scheme | dt (s) | mismatch | max over the run | shrinkage | solid drift | Newton / step | wall s |",
+             "|---|---|---|---|---|---|---|---|"]
+    for r in records:
+        lines.append(f"| {r['scheme']} | {r['dt']:g} | {r['mismatch']:+.3e} | {r['max_mismatch']:.3e} | "
+                     f"{r['shrinkage']:.5f} | {r['solid_drift']:.1e} | {r['newton_mean']:.1f} | {r['wall_s']:.0f} |")
+    return "\n".join(lines) + "\n"
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--size-factor", type=float, default=3.0)
+    parser.add_argument("--dts", nargs="+", type=float, default=[20.0, 10.0, 5.0, 2.5])
+    parser.add_argument("--schemes", nargs="+", choices=("bdf2", "midpoint"), default=["bdf2", "midpoint"])
+    parser.add_argument("--output", type=Path, default=RESULTS / "sneeze_schemes.json")
+    args = parser.parse_args()
+    meta = {"machine": f"{platform.node()} ({platform.machine()})", "ranks": COMM.size,
+            "command": " ".join(["/usr/bin/python3 benchmarks/sneeze_schemes.py"] + sys.argv[1:])}
+    records = []
+    for scheme in args.schemes:
+        for dt in args.dts:
+            records.append(run(args.size_factor, dt, scheme))
+            if COMM.rank == 0:
+                r = records[-1]
+                print(f"{scheme} dt {dt:g}: mismatch {r['mismatch']:+.3e}, max {r['max_mismatch']:.3e} "
+                      f"({r['wall_s']:.0f} s)", flush=True)
+                write_text(args.output, json.dumps({"meta": meta, "records": records}, indent=1) + "\n")
+                write_text(args.output.with_suffix(".md"), markdown(records, meta))
+
+
+if __name__ == "__main__":
+    main()
