@@ -230,7 +230,8 @@ def summary(records: list[dict], machine: str, command: str) -> str:
     failed = [r for r in records if r.get("failure")]
     if failed:
         lines += ["", "Runs that did not finish:", ""]
-        lines += [f"- {r['dim']}D level {r['level']} {r['solver']} on {r['ranks']} ranks: {r['failure']}" for r in failed]
+        lines += [f"- {r['dim']}D level {r['level']} {r['solver']}{' (' + r['scheme'] + ')' if 'scheme' in r else ''} "
+                  f"on {r['ranks']} ranks, dt {r['dt']:g}: {r['failure']}" for r in failed]
     return "\n".join(lines) + "\n"
 
 
