@@ -37,6 +37,7 @@ BAD_CONFIGS = {
     "non-positive t_end": ("[time]\nt_end = 0.0", ["[time] t_end", "> 0"]),
     "t_end below dt": ("[time]\nt_end = 0.001\ndt = 0.01", ["[time] t_end", ">= dt"]),
     "non-positive dt": ("[time]\ndt = -0.1", ["[time] dt", "> 0"]),
+    "unknown time scheme": ('[time]\nscheme = "bdf3"', ["[time] scheme", "'bdf3'", "'midpoint', 'bdf2'"]),
     "too few cells": ("[domain]\ncells = 4", ["[domain] cells", ">= 8"]),
     "unknown key": ("[model]\nalpah = 1.0", ["[model] alpah", "unknown key", "did you mean 'alpha'"]),
     "unknown section": ("[muscel]\nS0 = 1.0", ["[muscel]", "unknown section", "did you mean 'muscle'"]),
