@@ -86,6 +86,7 @@ def sneeze(degree: int) -> dict:
 
     from porodolfinx.sneeze import run_sneeze
     from porodolfinx.sneeze_config import SneezeConfig
+    from porodolfinx.sneeze_diagnostics import volume_check
 
     cfg = SneezeConfig().replace(mesh=dict(size_factor=3.0), time=dict(dt=20.0), output=dict(interval=60.0),
                                  fem=dict(quadrature_degree=degree))
@@ -95,14 +96,9 @@ def sneeze(degree: int) -> dict:
         wall = time.perf_counter() - start
     if not result.completed:
         raise RuntimeError(result.message)
-    s = result.series
-    p = cfg.protocol
-    k = int(np.argmin(np.abs(s["t"] - (p.osculum_contraction_s + p.inflation_s + p.canal_contraction_s))))
-    shrink = s["sponge_volume"][0] - s["sponge_volume"][k]
-    return {"values": {"sponge_volume_at_canal_end": float(s["sponge_volume"][k]),
-                       "water_left_vs_shrinkage": float((s["water_left_sponge"][k] - shrink) / shrink),
-                       "solid_volume_drift": float(np.abs(s["solid_volume"] - s["solid_volume"][0]).max()
-                                                   / s["solid_volume"][0])},
+    check = volume_check(result.series, cfg.protocol)
+    return {"values": {"sponge_volume_at_canal_end": float(result.series["sponge_volume"][check.index]),
+                       "water_left_vs_shrinkage": check.mismatch, "solid_volume_drift": check.solid_drift},
             "wall_s": wall}
 
 

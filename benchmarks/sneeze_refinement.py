@@ -22,6 +22,7 @@ from mpi4py import MPI
 from porodolfinx.io import write_text
 from porodolfinx.sneeze import run_sneeze
 from porodolfinx.sneeze_config import SneezeConfig
+from porodolfinx.sneeze_diagnostics import volume_check
 
 
 def level(factor: float, comm) -> dict:
@@ -30,15 +31,12 @@ def level(factor: float, comm) -> dict:
         path = comm.bcast(tmp if comm.rank == 0 else None)
         result = run_sneeze(cfg, path, comm, progress=False, plots=False)
     s = result.series
-    p = cfg.protocol
-    k = int(np.argmin(np.abs(s["t"] - (p.osculum_contraction_s + p.inflation_s + p.canal_contraction_s))))
-    shrink = s["sponge_volume"][0] - s["sponge_volume"][k]
+    check = volume_check(s, cfg.protocol)
+    shrink = check.shrinkage
     return dict(size_factor=factor, completed=result.completed, steps=result.steps, ranks=comm.size,
-                wall_s=round(result.wall_time, 1),
-                solid_volume_drift=float(np.abs(s["solid_volume"] - s["solid_volume"][0]).max() / s["solid_volume"][0]),
+                wall_s=round(result.wall_time, 1), solid_volume_drift=check.solid_drift,
                 sponge_solid_drift=float(np.abs(s["sponge_solid"] - s["sponge_solid"][0]).max() / s["sponge_solid"][0]),
-                shrink_at_canal_end=float(shrink), water_left_at_canal_end=float(s["water_left_sponge"][k]),
-                mismatch=float(abs(shrink - s["water_left_sponge"][k]) / shrink),
+                shrink_at_canal_end=shrink, water_left_at_canal_end=check.water_left, mismatch=abs(check.mismatch),
                 max_abs_outflow_over_shrink=float(np.abs(s["outflow_volume"]).max() / shrink),
                 max_abs_surface_outflow_over_shrink=float(np.abs(s["outflow_surface_volume"]).max() / shrink),
                 max_abs_osculum_over_shrink=float(np.abs(s["expelled_volume"]).max() / shrink))

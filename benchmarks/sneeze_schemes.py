@@ -35,6 +35,7 @@ from mpi4py import MPI  # noqa: E402
 from porodolfinx.io import write_text  # noqa: E402
 from porodolfinx.sneeze import run_sneeze  # noqa: E402
 from porodolfinx.sneeze_config import SneezeConfig  # noqa: E402
+from porodolfinx.sneeze_diagnostics import volume_check  # noqa: E402
 
 RESULTS = REPO / "benchmarks" / "results"
 COMM = MPI.COMM_WORLD
@@ -49,16 +50,10 @@ def run(size_factor: float, dt: float, scheme: str) -> dict:
         wall = time.perf_counter() - start
     if not result.completed:
         raise RuntimeError(result.message)
-    s = result.series
-    p = cfg.protocol
-    k = int(np.argmin(np.abs(s["t"] - (p.osculum_contraction_s + p.inflation_s + p.canal_contraction_s))))
-    shrink_series = s["sponge_volume"][0] - s["sponge_volume"]
-    shrink = float(shrink_series[k])
-    return dict(scheme=scheme, dt=dt, size_factor=size_factor, shrinkage=shrink,
-                mismatch=float((s["water_left_sponge"][k] - shrink) / shrink),
-                max_mismatch=float(np.abs(s["water_left_sponge"] - shrink_series).max() / shrink),
-                solid_drift=float(np.abs(s["solid_volume"] - s["solid_volume"][0]).max() / s["solid_volume"][0]),
-                expelled=float(s["expelled_volume"][k]), newton_mean=float(np.mean(result.newton_per_step)),
+    check = volume_check(result.series, cfg.protocol)
+    return dict(scheme=scheme, dt=dt, size_factor=size_factor, shrinkage=check.shrinkage, mismatch=check.mismatch,
+                max_mismatch=check.max_mismatch, solid_drift=check.solid_drift,
+                expelled=float(result.series["expelled_volume"][check.index]), newton_mean=float(np.mean(result.newton_per_step)),
                 wall_s=wall)
 
 

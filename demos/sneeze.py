@@ -44,6 +44,7 @@ from mpi4py import MPI
 
 from porodolfinx.sneeze import run_sneeze
 from porodolfinx.sneeze_config import SneezeConfig
+from porodolfinx.sneeze_diagnostics import volume_check
 
 parser = argparse.ArgumentParser(description=__doc__)
 parser.add_argument("--quick", action="store_true", help="coarse mesh and large steps (about 15 s)")
@@ -69,11 +70,8 @@ series = result.series
 # net water leaves the bath (consistent flux through the open top).
 
 assert result.completed, result.message
-t = series["t"]
-canal_end = cfg.protocol.osculum_contraction_s + cfg.protocol.inflation_s + cfg.protocol.canal_contraction_s
-at_canal_end = int(np.argmin(np.abs(t - canal_end)))
-shrink = series["sponge_volume"][0] - series["sponge_volume"][at_canal_end]
-solid_drift = np.abs(series["solid_volume"] - series["solid_volume"][0]).max() / series["solid_volume"][0]
+check = volume_check(series, cfg.protocol)  # at the end of the canal contraction
+at_canal_end, shrink, solid_drift = check.index, check.shrinkage, check.solid_drift
 if MPI.COMM_WORLD.rank == 0:
     print(f"sponge volume decrease at the end of the canal contraction: {shrink:.4f} mm^2 (per mm depth)")
     print(f"water left the body by then: {series['water_left_sponge'][at_canal_end]:.4f}; "

@@ -30,7 +30,7 @@ MUSCLE_KINDS = ("pulse", "travelling", "patch", "none")
 INITIAL_KINDS = ("rest", "gaussian", "mode")
 DERIVATIVE_KINDS = ("central", "spectral")
 INTEGRATORS = ("LSODA", "DOP853", "RK45", "BDF", "Radau")
-TIME_SCHEMES = ("midpoint", "bdf2")  # porodolfinx.schemes.SCHEMES
+TIME_SCHEMES = ("midpoint", "bdf2")  # the names of porodolfinx.schemes.SCHEME_TYPES
 
 
 class ConfigError(ValueError):

@@ -83,7 +83,7 @@ class StepIntegrals:
 
     def increments(self, stepper, dt: float, ends: dict) -> tuple[dict[str, float], dict]:
         out, new_ends = {}, {}
-        coefficients = getattr(stepper, "last_step_coefficients", None)  # (a0, a2) of a BDF2 step
+        coefficients = stepper.last_step_coefficients  # (a0, a2) of a BDF2 step, else None
         for item in self.integrals:
             if item.rule == "midpoint":
                 out[item.name] = dt * item.rate(stepper)

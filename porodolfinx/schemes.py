@@ -41,7 +41,6 @@ from petsc4py import PETSc
 
 from .forms import Fields
 
-SCHEMES = ("midpoint", "bdf2")
 BDF2_MAX_RATIO = 1.0 + 2.0 ** 0.5  # zero-stability bound of variable-step BDF2 on dt / dt_prev
 
 
@@ -78,10 +77,6 @@ class Midpoint:
 
     def evaluation_time(self, t_old: float, dt: float) -> float:
         return t_old + 0.5 * dt
-
-    def set_ratio(self, ratio: float | None) -> bool:
-        """Nothing to set (one-step scheme); returns whether the Jacobian changed."""
-        return False
 
 
 class BDF2(Midpoint):
@@ -122,6 +117,8 @@ class BDF2(Midpoint):
         return self._key[0], self._key[2]
 
     def set_ratio(self, ratio: float | None) -> bool:
+        """Set the coefficients for dt / dt_prev = ``ratio`` (None: the start's midpoint stage);
+        returns whether they changed (and with them the Jacobian)."""
         if ratio is None:
             values = (1.0, -1.0, 0.0, 0.5)  # the implicit midpoint rule
         elif 0.0 < ratio < BDF2_MAX_RATIO:
@@ -136,13 +133,13 @@ class BDF2(Midpoint):
         return changed
 
 
-MULTIPLIER_LAG = {cls.name: cls.multiplier_lag for cls in (Midpoint, BDF2)}
+SCHEME_TYPES = {cls.name: cls for cls in (Midpoint, BDF2)}  # the names are config.TIME_SCHEMES
+MULTIPLIER_LAG = {name: cls.multiplier_lag for name, cls in SCHEME_TYPES.items()}
 
 
 def time_scheme(name: str, msh) -> Midpoint:
-    """The scheme called ``name`` (one of :data:`SCHEMES`) on the mesh ``msh``."""
-    schemes = {cls.name: cls for cls in (Midpoint, BDF2)}
-    if name not in schemes:
-        raise ValueError(f"time scheme {name!r} is not one of {SCHEMES}")
-    return schemes[name](msh)
+    """The scheme called ``name`` (one of :data:`SCHEME_TYPES`) on the mesh ``msh``."""
+    if name not in SCHEME_TYPES:
+        raise ValueError(f"time scheme {name!r} is not one of {tuple(SCHEME_TYPES)}")
+    return SCHEME_TYPES[name](msh)
 

@@ -12,6 +12,9 @@ top stays zero; and the water through the osculum section is recorded as the exp
 
 from __future__ import annotations
 
+import dataclasses
+
+import numpy as np
 import ufl
 from dolfinx import fem
 
@@ -88,6 +91,34 @@ class SneezeDiagnostics:
                 StepIntegral("outflow_volume", integral(self.consistent_outflow), rule=self.end_rule),
                 StepIntegral("outflow_surface_volume", integral(self.outflow_flux), rule=self.rule),
                 StepIntegral("water_left_sponge", self.seepage_rate, rule=self.end_rule)]
+
+
+@dataclasses.dataclass(frozen=True)
+class VolumeCheck:
+    """The volume bookkeeping of a finished sneeze, read from its time series (mm^3; in 2D mm^2 per
+    mm depth): at the output ``index`` nearest the end of the canal contraction (the largest
+    shrinkage), the decrease of the sponge volume, the water that left the body by then, their
+    signed mismatch (water left - shrinkage) / shrinkage and its largest magnitude over the run;
+    the solid volume's largest relative drift."""
+
+    index: int
+    shrinkage: float
+    water_left: float
+    mismatch: float
+    max_mismatch: float
+    solid_drift: float
+
+
+def volume_check(series: dict, protocol) -> VolumeCheck:
+    """:class:`VolumeCheck` of ``series`` (the driver's arrays) under ``protocol`` (``[protocol]``)."""
+    canal_end = protocol.osculum_contraction_s + protocol.inflation_s + protocol.canal_contraction_s
+    k = int(np.argmin(np.abs(series["t"] - canal_end)))
+    shrink = series["sponge_volume"][0] - series["sponge_volume"]
+    solid = series["solid_volume"]
+    return VolumeCheck(index=k, shrinkage=float(shrink[k]), water_left=float(series["water_left_sponge"][k]),
+                       mismatch=float((series["water_left_sponge"][k] - shrink[k]) / shrink[k]),
+                       max_mismatch=float(np.abs(series["water_left_sponge"] - shrink).max() / shrink[k]),
+                       solid_drift=float(np.abs(solid - solid[0]).max() / solid[0]))
 
 
 def sneeze_columns(units, dim: int) -> list[Column]:

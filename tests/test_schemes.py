@@ -124,6 +124,13 @@ def test_bdf2_manufactured_solution_second_order_in_dt(kind, dim, cells, t_end, 
         assert order >= 1.6, (field, order, differences)
 
 
+def test_scheme_registry_matches_the_config_choices():
+    from porodolfinx.config import TIME_SCHEMES
+    from porodolfinx.schemes import SCHEME_TYPES
+
+    assert tuple(SCHEME_TYPES) == TIME_SCHEMES
+
+
 def test_unknown_scheme_is_refused():
     with pytest.raises(ConfigError, match=r"\[time\] scheme = 'rk4'.*midpoint.*bdf2"):
         Config().replace(time={"scheme": "rk4"})

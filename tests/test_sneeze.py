@@ -6,6 +6,7 @@ import pytest
 
 from porodolfinx.sneeze import run_sneeze
 from porodolfinx.sneeze_config import SneezeConfig
+from porodolfinx.sneeze_diagnostics import volume_check
 from conftest import REPO
 
 COARSE = SneezeConfig().replace(mesh=dict(size_factor=3.0), time=dict(dt=20.0), output=dict(interval=60.0))
@@ -24,9 +25,7 @@ def coarse(tmp_path_factory):
 def test_contraction_expels_water_and_recovers(coarse):
     s = coarse.series
     assert coarse.completed, coarse.message
-    p = COARSE.protocol
-    canal_end = p.osculum_contraction_s + p.inflation_s + p.canal_contraction_s
-    k = int(np.argmin(np.abs(s["t"] - canal_end)))
+    k = volume_check(s, COARSE.protocol).index
     shrink = s["sponge_volume"][0] - s["sponge_volume"]
     assert shrink[k] > 0.02 * s["sponge_volume"][0]  # the body shrinks by > 2 % in the canal contraction
     assert abs(s["water_left_sponge"][k] - shrink[k]) < 0.05 * shrink[k]  # the water leaves it (2.5 %)
@@ -63,14 +62,7 @@ def test_water_leaving_the_body_matches_its_shrinkage_better_at_smaller_steps(co
     comm = MPI.COMM_WORLD
     path = comm.bcast(str(tmp_path_factory.mktemp("halved")) if comm.rank == 0 else None)
     halved = run_sneeze(COARSE.replace(time=dict(dt=10.0)), path, comm, progress=False, plots=False)
-    p = COARSE.protocol
-    canal_end = p.osculum_contraction_s + p.inflation_s + p.canal_contraction_s
-    mismatch = []
-    for result in (coarse, halved):
-        s = result.series
-        k = int(np.argmin(np.abs(s["t"] - canal_end)))
-        shrink = s["sponge_volume"][0] - s["sponge_volume"][k]
-        mismatch.append((s["water_left_sponge"][k] - shrink) / shrink)
+    mismatch = [volume_check(result.series, COARSE.protocol).mismatch for result in (coarse, halved)]
     assert 0 < mismatch[1] < 0.7 * mismatch[0] < 0.05, mismatch
 
 
