@@ -67,7 +67,9 @@ def run_case(spec: dict) -> dict:
         "domain": {"dim": spec["dim"], "L": 0.5, "cells": spec["level"], "cross_cells": spec["level"], "width": 1.0},
         "time": {"t_end": steps * dt, "dt": dt, "scheme": spec.get("scheme", "midpoint")},
         "output": {"interval": steps * dt},
-        "solver": {"linear_solver": spec["solver"], "atol": 1e-8, "rtol": 1e-10, "max_iterations": 12}}, Config)
+        "solver": {"linear_solver": spec["solver"], "atol": 1e-8, "rtol": 1e-10, "max_iterations": 12,
+                   "reuse_preconditioner": spec.get("reuse_preconditioner", False),
+                   "reuse_jacobian": spec.get("reuse_jacobian", False)}}, Config)
     # every Krylov solve to 1e-8 relative, without the default floor at 1% of the Newton tolerance
     PETSc.Options().setValue(cfg.solver.prefix + "newton_ksp_atol", 0.0)
     for key, value in spec.get("petsc_options", {}).items():  # more options of the Newton solver
@@ -80,7 +82,8 @@ def run_case(spec: dict) -> dict:
     its = stepper.linear_iterations
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     record = dict(spec, unknowns=stepper.W.dofmap.index_map.size_global, ranks=comm.size,
-                  newton_steps=newton, krylov_its_mean=sum(its) / max(len(its), 1), krylov_its_max=max(its, default=0),
+                  newton_steps=newton, krylov_its_mean=sum(its) / max(len(its), 1), krylov_its_max=max(its, default=0), krylov_its=list(its),
+                  preconditioner_updates=stepper.preconditioner_updates, jacobian_updates=stepper.jacobian_updates,
                   setup_s=comm.allreduce(setup, op=MPI.MAX), solve_s_per_step=comm.allreduce(wall, op=MPI.MAX) / steps,
                   linear_s_per_step=comm.allreduce(stepper.seconds["linear"], op=MPI.MAX) / steps,
                   assembly_s_per_step=comm.allreduce(stepper.seconds["assembly"], op=MPI.MAX) / steps,

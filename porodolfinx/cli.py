@@ -112,23 +112,33 @@ def _cmd_run(args) -> int:
 
 
 # `sneeze --dim 3`: what the config does not set. The coarsest mesh that resolves the walls
-# (2241 cells, 45k unknowns) and 10 steps: direct LU costs ~140 s per factorisation there
-COARSE_3D = {"mesh": {"size_factor": 6.0}, "time": {"dt": 60.0}, "output": {"interval": 60.0}}
+# (2241 cells, 45k unknowns) and 10 steps; the block solver with a kept preconditioner and
+# exact Newton (direct LU costs ~140 s per factorisation there)
+COARSE_3D = {"mesh": {"size_factor": 6.0}, "time": {"dt": 60.0}, "output": {"interval": 60.0},
+             "solver": {"linear_solver": "block", "reuse_jacobian": False, "reuse_preconditioner": True}}
+
+
+def sneeze_overrides(dim: int | None, given: dict) -> dict:
+    """The sections ``--dim`` adds to a sneeze configuration whose tables are ``given``: the
+    dimension and, in 3D, what of :data:`COARSE_3D` the file does not set. A file that names
+    ``[solver] linear_solver`` keeps that solver's own defaults."""
+    if dim is None:
+        return {}
+    overrides = {"sponge": {"dim": dim}}
+    if dim == 3:
+        for section, values in COARSE_3D.items():
+            if section == "solver" and "linear_solver" in given.get(section, {}):
+                continue
+            unset = {k: v for k, v in values.items() if k not in given.get(section, {})}
+            if unset:
+                overrides[section] = unset
+    return overrides
 
 
 def _cmd_sneeze(args) -> int:
     from .sneeze_config import load_sneeze_config
 
-    overrides = {}
-    if args.dim is not None:
-        overrides["sponge"] = {"dim": args.dim}
-        given = _peek_toml(args.config)
-        if args.dim == 3:
-            for section, values in COARSE_3D.items():
-                unset = {k: v for k, v in values.items() if k not in given.get(section, {})}
-                if unset:
-                    overrides[section] = unset
-    cfg = load_sneeze_config(args.config, overrides)
+    cfg = load_sneeze_config(args.config, sneeze_overrides(args.dim, _peek_toml(args.config)))
     from .checkpoint import StopRequest
     from .parallel import root_print, world
     from .sneeze import run_sneeze

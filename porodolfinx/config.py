@@ -389,7 +389,7 @@ class FemConfig:
     richer velocity space has element-scale modes that the label transport does not
     see, which the elastic force drives with no restoring force (measured: 35% error
     in u_s at 512 cells with P4 velocities and P2 labels, although xi converged).
-    quadrature_degree: 0 chooses 4 m.
+    quadrature_degree: 0 chooses 3 m (benchmarks/results/quadrature.md).
     """
 
     degree: int = 2
@@ -415,6 +415,11 @@ class SolverConfig:
     reuse_jacobian: keep the factorised Jacobian across iterations and steps while Newton
     still gains a factor ``1 / reuse_contraction`` per iteration (modified Newton; the
     converged solution is the same, each iteration is a back-substitution).
+    reuse_preconditioner (block solver): keep the preconditioning matrix and its set-up (the
+    AMG hierarchies) across Newton iterations and steps while the Jacobian itself is
+    assembled afresh (Newton stays quadratic); rebuilt when dt changes, when a solve
+    takes more than twice the Krylov iterations of the first solve after the set-up, or
+    when a solve fails (then the solve is retried once).
     """
 
     atol: float = 1e-16
@@ -424,6 +429,7 @@ class SolverConfig:
     prefix: str = "porodolfinx_"
     reuse_jacobian: bool = False
     reuse_contraction: float = 0.25
+    reuse_preconditioner: bool = False
 
     def __post_init__(self):
         _require_finite("solver", self)

@@ -44,8 +44,10 @@ from .potentials import potential_from_config, require_pressure_free, stress_and
 
 def quadrature_degree(cfg: Config) -> int:
     """The quadrature degree of every form of the model, cells and facets alike: ``[fem]
-    quadrature_degree``, or 4 k for elements of degree k."""
-    return cfg.fem.quadrature_degree or 4 * cfg.fem.degree
+    quadrature_degree``, or 3 k for elements of degree k: the degree beyond which the
+    manufactured-solution errors, the 1D pulse and the sneeze volumes stop changing
+    (benchmarks/results/quadrature.md; 4 k assembled 3D Jacobians 2.8 times slower)."""
+    return cfg.fem.quadrature_degree or 3 * cfg.fem.degree
 
 
 def measure(kind: str, msh, cfg: Config, subdomain_data=None):

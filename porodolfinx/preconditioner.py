@@ -34,6 +34,10 @@ BoomerAMG coarsens each of the 2d components separately (``num_functions``); the
 off-diagonal blocks of the triangular sweep are the Jacobian's own
 (``pc_fieldsplit_off_diag_use_amat``: P itself is block diagonal).
 
+P and the screened Schur part are assembled on the Jacobian's pattern cut to their field
+blocks (:func:`field_blocks_matrix`): a mixed-space form inserts its whole element matrix
+(124 x 124 entries per P2/P1 tetrahedron), and the zero blocks cost as much as the rest.
+
 With exact Schur complements P^-1 J would be unipotent (two GMRES iterations); with
 these approximations and exact block solves the doubly incompressible model takes 8-12,
 with one AMG cycle per block 18-23 (benchmarks/preconditioner.md).
@@ -55,9 +59,10 @@ FIELDS_OF_SPLIT = {"labels": (0, 1), "velocity": (2, 3), "mu": (4,), "p": (4,)}
 SCREENING_FLOOR = 1e-8  # 1 - c_inf/c0 >= this (at c_inf = c0 the screened part vanishes)
 
 
-def block_options(newton_atol: float) -> dict[str, str]:
-    """Tuned defaults of the block solver (keys relative to the Newton solver's prefix); the
-    Krylov solve stops at 1e-8 relative or at 1% of the Newton tolerance ``newton_atol``."""
+def block_options(newton_atol: float, dim: int) -> dict[str, str]:
+    """Tuned defaults of the block solver (keys relative to the Newton solver's prefix) on a
+    mesh of dimension ``dim``; the Krylov solve stops at 1e-8 relative or at 1% of the Newton
+    tolerance ``newton_atol``."""
     # classical coarsening and interpolation: with HMIS, ext+i and aggressive coarsening the
     # counts grew 14% per refinement in 2D, with these 9% (benchmarks/preconditioner.py)
     amg = {"pc_type": "hypre", "pc_hypre_type": "boomeramg", "pc_hypre_boomeramg_strong_threshold": "0.5",
@@ -73,6 +78,11 @@ def block_options(newton_atol: float) -> dict[str, str]:
     options["fieldsplit_velocity_ksp_type"] = "preonly"
     options["fieldsplit_velocity_nodal_ksp_type"] = "preonly"
     options.update({f"fieldsplit_velocity_nodal_{key}": value for key, value in amg.items()})
+    if dim == 3:
+        # two sweeps of l1-scaled hybrid Gauss-Seidel: 15-16 instead of 22-26 iterations on the
+        # 27k cube, 1-to-2-rank speed-up 1.70 instead of 1.52 (in 2D: 33% dearer, no fewer)
+        options.update({"fieldsplit_velocity_nodal_pc_hypre_boomeramg_relax_type_all": "l1scaled-SOR/Jacobi",
+                        "fieldsplit_velocity_nodal_pc_hypre_boomeramg_grid_sweeps_all": "2"})
     options["fieldsplit_mu_ksp_type"] = "preonly"
     for part in ("laplace", "screened"):
         options[f"fieldsplit_mu_{part}_ksp_type"] = "preonly"
@@ -184,6 +194,28 @@ class NodalVelocity:
         y.array[self.row_order] = self.y.array_r
 
 
+def field_blocks_matrix(template: PETSc.Mat, field_of_dof: np.ndarray, mask: np.ndarray) -> PETSc.Mat:
+    """An AIJ matrix with the entries of ``template``'s pattern that couple the fields marked in
+    ``mask`` (and the diagonal: Dirichlet and constrained rows), zero. ``field_of_dof`` is the
+    field of every global row. Zero element-matrix entries outside the pattern are skipped on
+    insertion (MAT_IGNORE_ZERO_ENTRIES), a nonzero one is an error: a mixed-space form inserts
+    the whole element matrix, most of it zero blocks, which cost as much as the rest."""
+    indptr, indices, _ = template.getValuesCSR()
+    first, last = template.getOwnershipRange()
+    rows = np.repeat(np.arange(first, last), np.diff(indptr))
+    keep = mask[field_of_dof[rows], field_of_dof[indices]] | (rows == indices)
+    counts = np.add.reduceat(keep, indptr[:-1]) if indices.size else np.zeros(last - first, dtype=int)
+    counts[np.diff(indptr) == 0] = 0
+    new_indptr = np.concatenate(([0], np.cumsum(counts))).astype(PETSc.IntType)
+    new_indices = indices[keep].astype(PETSc.IntType)
+    matrix = PETSc.Mat().createAIJ(template.getSizes(), csr=(new_indptr, new_indices, np.zeros(new_indices.size)),
+                                   comm=template.getComm())
+    matrix.setLGMap(*template.getLGMap())  # assemblers insert with local (ghosted) indices
+    matrix.setOption(PETSc.Mat.Option.IGNORE_ZERO_ENTRIES, True)
+    matrix.setOption(PETSc.Mat.Option.NEW_NONZERO_ALLOCATION_ERR, True)
+    return matrix
+
+
 class BlockPreconditioner:
     """The preconditioning matrix, index sets and sub-solvers of one :class:`TimeStepper`."""
 
@@ -271,15 +303,31 @@ class BlockPreconditioner:
         return (mass * lam * q + laplace * ufl.inner(ufl.grad(lam), ufl.grad(q))) * model.dx
 
     # -- setup ---------------------------------------------------------------------------
-    def create_matrices(self, assemble):
-        """P and the screened Schur part (its mu block), assembled at the current state by
-        ``assemble(form) -> Mat``."""
-        self.P = assemble(self.P_form)
+    def create_matrices(self, template: PETSc.Mat, assemble_into):
+        """P and the screened Schur part (its mu block), with the Jacobian ``template``'s pattern
+        cut to their field blocks, assembled at the current state by ``assemble_into(form, Mat)``."""
+        field_of_dof = self._field_of_dof()
+        fields = len(self.stepper.collapsed)
+        same_split = np.zeros((fields, fields), dtype=bool)  # P couples the fields of a split only
+        for split in self.splits:
+            same_split[np.ix_(FIELDS_OF_SPLIT[split], FIELDS_OF_SPLIT[split])] = True
+        self.P = field_blocks_matrix(template, field_of_dof, same_split)
         self.screened_full = self.screened = None
         if self.doubly:
-            self.screened_full = assemble(self.screened_form)
-            self.screened = self.screened_full.createSubMatrix(self.index_sets["mu"], self.index_sets["mu"])
+            mu_only = np.zeros_like(same_split)
+            mu_only[np.ix_(FIELDS_OF_SPLIT["mu"], FIELDS_OF_SPLIT["mu"])] = True
+            self.screened_full = field_blocks_matrix(template, field_of_dof, mu_only)
+        self.assemble(assemble_into)
         return self.P
+
+    def _field_of_dof(self) -> np.ndarray:
+        """The field (0-4) of every global dof of the mixed space, on every rank."""
+        stepper = self.stepper
+        index_map = stepper.W.dofmap.index_map
+        owned = np.zeros(index_map.size_local * stepper.W.dofmap.index_map_bs, dtype=np.int8)
+        for field in range(len(stepper.collapsed)):
+            owned[stepper.owned_dofs((field,))] = field
+        return np.concatenate(stepper.comm.allgather(owned))
 
     def assemble(self, assemble_into):
         """Re-assemble P (and the screened part) at the current state."""
@@ -287,7 +335,10 @@ class BlockPreconditioner:
         if self.doubly:
             assemble_into(self.screened_form, self.screened_full)
             is_mu = self.index_sets["mu"]
-            self.screened_full.createSubMatrix(is_mu, is_mu, submat=self.screened)
+            if self.screened is None:
+                self.screened = self.screened_full.createSubMatrix(is_mu, is_mu)
+            else:
+                self.screened_full.createSubMatrix(is_mu, is_mu, submat=self.screened)
 
     def configure(self, pc: PETSc.PC, prefix: str, user_set) -> None:
         """Define the splits on ``pc`` (type fieldsplit) and the Schur sum on the mu split

@@ -30,6 +30,7 @@ from .schemes import time_scheme
 FIELD_NAMES = ("xi", "phi", "u_f", "u_s", "lam")
 START_STAGE = 2.0 - 2.0 ** 0.5  # gamma of the TR-BDF2 step that starts a multistep scheme
 MULTISTEP_MAX_GROWTH = 2.0  # dt / dt_prev of adaptive multistep steps (BDF2 is zero-stable below 2.414)
+PRECONDITIONER_REFRESH_GROWTH = 2.0  # a kept block preconditioner is rebuilt beyond this many times its fresh count
 ROUND_OFF_RESIDUAL = 1e-12  # below this, a stalled Newton residual counts as converged
 MUMPS_WORKSPACE_PERCENT = 200
 # MUMPS error codes (INFOG(1)) a Newton Jacobian can meet, from the MUMPS 5.5 users' guide
@@ -54,12 +55,13 @@ class NewtonReport:
     linear_iterations: int
 
 
-def petsc_options(cfg: Config) -> dict[str, str]:
-    """The PETSc options of the Newton linear solver (under ``[solver] prefix``)."""
+def petsc_options(cfg: Config, dim: int) -> dict[str, str]:
+    """The PETSc options of the Newton linear solver (under ``[solver] prefix``) on a mesh of
+    dimension ``dim``."""
     if cfg.solver.linear_solver == "mumps":
         return {"ksp_type": "preonly", "pc_type": "lu", "pc_factor_mat_solver_type": "mumps"}
     if cfg.solver.linear_solver == "block":
-        return block_options(cfg.solver.atol)
+        return block_options(cfg.solver.atol, dim)
     return {}
 
 
@@ -165,12 +167,12 @@ class TimeStepper:
         self.block = None
         if cfg.solver.linear_solver == "block":
             self.block = BlockPreconditioner(self)
-            self.block.create_matrices(lambda form: dolfinx_mpc.assemble_matrix(form, self.mpc, bcs=self.bcs))
+            self.block.create_matrices(self.A, self._assemble_matrix)
         self.ksp = PETSc.KSP().create(self.comm)
         prefix = cfg.solver.prefix + "newton_"
         self.ksp.setOptionsPrefix(prefix)
         options = PETSc.Options()
-        defaults = {prefix + key: value for key, value in petsc_options(cfg).items()}
+        defaults = {prefix + key: value for key, value in petsc_options(cfg, msh.geometry.dim).items()}
         for key, value in defaults.items():
             if not options.hasName(key):  # options given on the command line win
                 options.setValue(key, value)
@@ -198,6 +200,10 @@ class TimeStepper:
         self.last_step_coefficients = None  # (a0, a2) of the last step if it was a BDF2 step
         self._factorised = False
         self.jacobian_updates = 0
+        self._reuse_preconditioner = self.block is not None and cfg.solver.reuse_preconditioner
+        self._preconditioner_current = False
+        self._fresh_iterations = None
+        self.preconditioner_updates = 0
         self.linear_iterations: list[int] = []  # Krylov iterations of every linear solve
         self.seconds = {"assembly": 0.0, "linear": 0.0}  # wall time in Jacobian assembly and linear solves
 
@@ -458,6 +464,8 @@ class TimeStepper:
         linear_its = 0
         history = []
         refresh = not (cfg.reuse_jacobian and self._factorised)
+        if not self._factorised:
+            self._preconditioner_current = False  # dt or the scheme's coefficients changed
         for it in range(cfg.max_iterations + 1):
             residual = self._assemble_residual()
             history.append(residual)
@@ -476,30 +484,14 @@ class TimeStepper:
             if refresh or not cfg.reuse_jacobian:
                 start = time.perf_counter()
                 self._assemble_matrix(self.J, self.A)
-                if self.block is not None:
-                    self.block.assemble(self._assemble_matrix)
                 self.seconds["assembly"] += time.perf_counter() - start
                 self._factorised, refresh = True, False
                 self.jacobian_updates += 1
-            start = time.perf_counter()
-            if self.block is not None:
-                self.block.failure = ""  # a retried step must not report an earlier inner failure
-            try:
-                self.ksp.solve(self.b, self.dx_vec)
-                if self.block is not None:
-                    self.block.check_splits()
-            except (PETSc.Error, InnerSolveError) as error:  # a failure inside a preconditioner
-                raise SolverError(f"Newton: linear solve failed at iteration {it}: "
-                                  + (self.block.failure if self.block and self.block.failure else str(error))) from None
-            self.seconds["linear"] += time.perf_counter() - start
-            reason = self.ksp.getConvergedReason()
-            if reason < 0:
-                raise SolverError(f"Newton: linear solve failed at iteration {it}: KSP reason {reason_name(reason)} "
-                                  f"after {self.ksp.getIterationNumber()} iterations (residual "
-                                  f"{self.ksp.getResidualNorm():.3e}, rtol {self.ksp.getTolerances()[0]:.1e})"
-                                  + mumps_failure(self.ksp.getPC()))
-            linear_its += self.ksp.getIterationNumber()
-            self.linear_iterations.append(self.ksp.getIterationNumber())
+                if not (self._reuse_preconditioner and self._preconditioner_current):
+                    self._renew_preconditioner()
+            iterations = self._linear_solve(it)
+            linear_its += iterations
+            self.linear_iterations.append(iterations)
             self.dx_vec.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
             self.mpc.backsubstitution(self.dx_vec)
             self.w.vector.axpy(-1.0, self.dx_vec)
@@ -508,6 +500,57 @@ class TimeStepper:
                 return NewtonReport(it + 1, self._assemble_residual(), linear_its)
         raise SolverError(f"Newton did not converge in {cfg.max_iterations} iterations: residual norms "
                           + ", ".join(f"{r:.2e}" for r in history[-4:]) + f" (atol {cfg.atol})")
+
+    def _renew_preconditioner(self) -> None:
+        """Assemble the block preconditioner's matrices at the current state; the KSP rebuilds
+        its set-up (the AMG hierarchies) at the next solve."""
+        if self.block is not None:
+            start = time.perf_counter()
+            self.block.assemble(self._assemble_matrix)
+            self.seconds["assembly"] += time.perf_counter() - start
+            self.preconditioner_updates += 1
+        self._preconditioner_current = True
+        self._fresh_iterations = None  # the count of the first solve after this set-up
+
+    def _linear_solve(self, it: int) -> int:
+        """Solve J dx = F; returns the Krylov iterations. A kept block preconditioner that fails,
+        or needs more than PRECONDITIONER_REFRESH_GROWTH times the iterations it took when fresh,
+        is rebuilt (a failure: before one retry)."""
+        kept = self._reuse_preconditioner and self._fresh_iterations is not None
+        failure = self._try_linear_solve(it)
+        if failure and kept:
+            self._renew_preconditioner()
+            failure = self._try_linear_solve(it)
+        if failure:
+            raise SolverError(failure)
+        iterations = self.ksp.getIterationNumber()
+        if self._fresh_iterations is None:
+            self._fresh_iterations = max(iterations, 1)
+        elif iterations > PRECONDITIONER_REFRESH_GROWTH * self._fresh_iterations:
+            self._preconditioner_current = False
+        return iterations
+
+    def _try_linear_solve(self, it: int) -> str:
+        """One KSP solve; the reason of its failure, or ''."""
+        start = time.perf_counter()
+        if self.block is not None:
+            self.block.failure = ""  # a retried step must not report an earlier inner failure
+        try:
+            self.ksp.solve(self.b, self.dx_vec)
+            if self.block is not None:
+                self.block.check_splits()
+        except (PETSc.Error, InnerSolveError) as error:  # a failure inside a preconditioner
+            return (f"Newton: linear solve failed at iteration {it}: "
+                    + (self.block.failure if self.block and self.block.failure else str(error)))
+        finally:
+            self.seconds["linear"] += time.perf_counter() - start
+        reason = self.ksp.getConvergedReason()
+        if reason < 0:
+            return (f"Newton: linear solve failed at iteration {it}: KSP reason {reason_name(reason)} "
+                    f"after {self.ksp.getIterationNumber()} iterations (residual "
+                    f"{self.ksp.getResidualNorm():.3e}, rtol {self.ksp.getTolerances()[0]:.1e})"
+                    + mumps_failure(self.ksp.getPC()))
+        return ""
 
     def _assemble_matrix(self, form, matrix) -> None:
         matrix.zeroEntries()

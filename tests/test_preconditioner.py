@@ -76,6 +76,46 @@ def test_failed_krylov_solve_names_the_reason():
         options.delValue(key)
 
 
+@pytest.mark.parametrize("kind", ["doubly_incompressible", "compressible_matrix"])
+def test_preconditioner_matrices_hold_every_entry_of_their_forms(kind):
+    """P and the screened Schur part live on the Jacobian's pattern cut to their field blocks
+    (the zero blocks of the mixed-space element matrices are skipped). Assembled again into
+    the full pattern they must be equal entry by entry. Bug it catches: a mask that drops a
+    block of P (e.g. u_f-u_s) or the multiplier's rows."""
+    from dolfinx import fem
+
+    stepper = advance(box_config(kind, 2, 6, "block"), steps=1)
+    block = stepper.block
+    block.assemble(stepper._assemble_matrix)  # at the final state (Newton's last update came after)
+    pairs = [(block.P_form, block.P)]
+    if block.doubly:
+        pairs.append((block.screened_form, block.screened_full))
+    for form, cut in pairs:
+        full = stepper.A.duplicate()
+        stepper._assemble_matrix(form, full)
+        scale = full.norm(PETSc.NormType.FROBENIUS)
+        full.axpy(-1.0, cut, structure=PETSc.Mat.Structure.SUBSET_NONZERO_PATTERN)
+        assert scale > 0 and full.norm(PETSc.NormType.FROBENIUS) <= 1e-14 * scale
+        assert cut.getInfo()["nz_used"] < 0.6 * stepper.A.getInfo()["nz_used"]
+
+
+def test_kept_preconditioner_gives_the_same_steps():
+    """``reuse_preconditioner``: the block preconditioner is kept across Newton iterations and
+    steps, the Jacobian assembled afresh, so the steps are Newton's own (to the solver
+    tolerances) with fewer preconditioner set-ups. Bug it catches: a kept preconditioner
+    used as the operator (a stale Jacobian), or one never rebuilt after dt changes."""
+    fresh = advance(box_config("doubly_incompressible", 2, 8, "block", steps=3), steps=3)
+    kept = advance(box_config("doubly_incompressible", 2, 8, "block", steps=3, reuse_preconditioner=True), steps=3)
+    scale, difference = state_difference(kept, fresh)
+    assert difference <= 1e-7 * scale, (difference, scale)
+    assert kept.preconditioner_updates < fresh.preconditioner_updates == fresh.jacobian_updates
+    assert kept.jacobian_updates == fresh.jacobian_updates  # exact Newton: one Jacobian per iteration
+    kept.set_dt(0.5 * float(kept.dt.value))
+    updates = kept.preconditioner_updates
+    kept.step()
+    assert kept.preconditioner_updates == updates + 1
+
+
 def test_block_options_leave_no_global_options():
     interval_stepper(box_config("doubly_incompressible", 2, 8, "block"), COMM)
     assert not any(key.startswith("porodolfinx_") for key in PETSc.Options().getAll())

@@ -1,0 +1,110 @@
+"""The 3D sponge sneeze: cost and volume bookkeeping at one or more mesh size factors.
+
+Each size factor runs the whole protocol of ``porodolfinx sneeze --dim 3`` (its defaults:
+dt = 60 s, the block solver with a kept preconditioner and exact Newton) in this process
+group, e.g. on 2 ranks:
+
+    mpirun -n 2 /usr/bin/python3 benchmarks/sneeze_3d.py [--factors 6] [--output FILE.json]
+
+and records cells, unknowns, ranks, steps, Newton and Krylov iterations per step (mean,
+max), assembly and linear-solve seconds per step, set-up and wall time, peak RSS per rank
+and summed, and the volume checks: the solid volume's relative drift and the water that
+left the body (seepage flux) against the shrinkage of the sponge at the end of the canal
+contraction. Writes FILE.json and FILE.md (default benchmarks/results/sneeze_3d.*).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import resource
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+from mpi4py import MPI
+
+REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO))
+
+from porodolfinx.cli import COARSE_3D  # noqa: E402  (the 3D defaults of the command line)
+from porodolfinx.io import write_text  # noqa: E402
+from porodolfinx.sneeze import run_sneeze  # noqa: E402
+from porodolfinx.sneeze_config import SneezeConfig  # noqa: E402
+from porodolfinx.sneeze_diagnostics import volume_check  # noqa: E402
+
+
+def run(factor: float, comm) -> dict:
+    sections = {section: dict(values) for section, values in COARSE_3D.items()}
+    sections["mesh"]["size_factor"] = factor
+    cfg = SneezeConfig().replace(sponge=dict(dim=3), **sections)
+    with tempfile.TemporaryDirectory() as tmp:
+        path = comm.bcast(tmp if comm.rank == 0 else None)
+        result = run_sneeze(cfg, path, comm, progress=comm.rank == 0, plots=False)
+    st = result.stepper
+    msh = st.msh
+    steps = max(result.steps, 1)
+    check = volume_check(result.series, cfg.protocol)
+    krylov = np.asarray(result.series["krylov_iterations"][1:], dtype=float)
+    newton = np.asarray(result.newton_per_step, dtype=float)
+    per_newton = krylov / np.maximum(newton[:krylov.size], 1)
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    slowest = lambda value: comm.allreduce(value, op=MPI.MAX)  # noqa: E731
+    return dict(size_factor=factor, completed=result.completed, message=result.message, ranks=comm.size,
+                cells=comm.allreduce(msh.topology.index_map(msh.topology.dim).size_local),
+                unknowns=st.W.dofmap.index_map.size_global * st.W.dofmap.index_map_bs, steps=result.steps,
+                newton_per_step_mean=float(newton.mean()), newton_per_step_max=int(newton.max()),
+                krylov_per_newton_mean=float(per_newton.mean()), krylov_per_newton_max=float(per_newton.max()),
+                assembly_s_per_step=slowest(st.seconds["assembly"]) / steps,
+                linear_s_per_step=slowest(st.seconds["linear"]) / steps,
+                setup_s=slowest(result.seconds["setup"]), wall_s=slowest(result.wall_time),
+                peak_rss_mb_per_rank=comm.allreduce(rss, op=MPI.MAX), peak_rss_mb_sum=comm.allreduce(rss),
+                preconditioner_setups=st.preconditioner_updates, jacobians=st.jacobian_updates,
+                solid_volume_drift=check.solid_drift, shrinkage_mm3=check.shrinkage,
+                water_left_mm3=check.water_left, water_left_vs_shrinkage=check.mismatch)
+
+
+COLUMNS = [("size_factor", "size factor", "{:g}"), ("cells", "cells", "{}"), ("unknowns", "unknowns", "{}"),
+           ("ranks", "ranks", "{}"), ("steps", "steps", "{}"),
+           ("newton_per_step_mean", "Newton/step mean", "{:.1f}"), ("newton_per_step_max", "max", "{}"),
+           ("krylov_per_newton_mean", "Krylov/Newton mean", "{:.1f}"), ("krylov_per_newton_max", "max", "{:.0f}"),
+           ("assembly_s_per_step", "assembly s/step", "{:.1f}"), ("linear_s_per_step", "linear s/step", "{:.1f}"),
+           ("setup_s", "set-up s", "{:.0f}"), ("wall_s", "wall s", "{:.0f}"),
+           ("peak_rss_mb_per_rank", "peak RSS MB/rank", "{:.0f}"), ("peak_rss_mb_sum", "summed", "{:.0f}"),
+           ("solid_volume_drift", "solid drift", "{:.1e}"), ("water_left_vs_shrinkage", "water left vs shrinkage", "{:+.1%}")]
+
+
+def render(records: list[dict], meta: dict) -> str:
+    lines = [f"Machine: {meta['machine']}, {meta['ranks']} rank(s). Command: `{meta['command']}`.", "",
+             "| " + " | ".join(title for _, title, _ in COLUMNS) + " |", "|---" * len(COLUMNS) + "|"]
+    for r in records:
+        lines.append("| " + " | ".join(fmt.format(r[key]) for key, _, fmt in COLUMNS) + " |")
+    failed = [r for r in records if not r["completed"]]
+    lines += [""] + [f"- size factor {r['size_factor']:g} stopped: {r['message']}" for r in failed]
+    return "\n".join(lines) + "\n"
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--factors", type=float, nargs="+", default=[COARSE_3D["mesh"]["size_factor"]])
+    parser.add_argument("--output", type=Path, default=REPO / "benchmarks" / "results" / "sneeze_3d.json")
+    args = parser.parse_args()
+    if min(args.factors) <= 0:
+        parser.error(f"--factors {args.factors}: size factors must be > 0")
+    comm = MPI.COMM_WORLD
+    records = []
+    meta = dict(machine=f"{platform.node()} ({platform.machine()})", ranks=comm.size,
+                command=f"mpirun -n {comm.size} /usr/bin/python3 benchmarks/sneeze_3d.py --factors "
+                        + " ".join(f"{f:g}" for f in args.factors))
+    for factor in args.factors:
+        records.append(run(factor, comm))
+        if comm.rank == 0:  # kept up to date: nothing lost if a finer level is stopped
+            write_text(args.output, json.dumps(dict(meta=meta, records=records), indent=1) + "\n")
+            write_text(args.output.with_suffix(".md"), render(records, meta))
+            print(render(records, meta), flush=True)
+
+
+if __name__ == "__main__":
+    main()
