@@ -1,7 +1,7 @@
 """Where the assembly time of one Newton iteration goes, on the periodic cube.
 
 The doubly incompressible case of benchmarks/preconditioner.py (3D, ``--level`` cells a
-side, P2/P1, block solver) at each quadrature degree of ``--degrees``: seconds to assemble
+side, P2/P1, block solver, its configuration) at each quadrature degree of ``--degrees``: seconds to assemble
 the Jacobian J (dolfinx_mpc, and plain dolfinx without the periodic constraint), the block
 preconditioner's matrix P and its screened Schur part, each on the Jacobian's full pattern
 and on the pattern cut to their field blocks (what the solver uses), and the residual;
@@ -24,21 +24,20 @@ import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO / "benchmarks"))
 sys.path.insert(0, str(REPO))
+
+from preconditioner import BASE, case_config  # noqa: E402  (the case of the preconditioner benchmark)
 
 
 def profile(level: int, degree: int, comm) -> dict:
     from dolfinx import fem
+    from mpi4py import MPI
 
-    from porodolfinx.config import Config, config_from_dict
     from porodolfinx.interval import PeriodicBox
 
-    cfg = config_from_dict({
-        "model": {"kind": "doubly_incompressible", "K": 1.0, "g0": 0.5},
-        "muscle": {"kind": "patch", "S0": 0.3, "W": 0.25, "T": 1.0},
-        "domain": {"dim": 3, "L": 0.5, "cells": level, "cross_cells": level, "width": 1.0},
-        "time": {"t_end": 0.02, "dt": 0.01}, "output": {"interval": 0.02}, "fem": {"quadrature_degree": degree},
-        "solver": {"linear_solver": "block"}}, Config)
+    spec = dict(BASE, dim=3, level=level, solver="block", steps=2, sweep="h")
+    cfg = case_config(spec, fem={"quadrature_degree": degree})
     start = time.perf_counter()
     st = PeriodicBox(cfg).build(comm)
     build = time.perf_counter() - start
@@ -52,11 +51,7 @@ def profile(level: int, degree: int, comm) -> dict:
             action()
             comm.barrier()
             times.append(time.perf_counter() - t0)
-        return comm.allreduce(min(times), op=max_op())
-
-    def max_op():
-        from mpi4py import MPI
-        return MPI.MAX
+        return comm.allreduce(min(times), op=MPI.MAX)
 
     full_P, full_screened = st.A.duplicate(), st.A.duplicate()
     plain = fem.petsc.create_matrix(st.J)
@@ -75,11 +70,11 @@ def profile(level: int, degree: int, comm) -> dict:
         "screened, cut pattern": best(lambda: st._assemble_matrix(block.screened_form, block.screened_full)),
         "residual": best(st._assemble_residual),
     }
-    nonzeros = {name: comm.allreduce(int(matrix.getInfo()["nz_used"]))
+    nonzeros = {name: int(matrix.getInfo()["nz_used"])  # getInfo sums over the ranks itself
                 for name, matrix in (("J", st.A), ("P, cut", block.P), ("screened, cut", block.screened_full))}
     unknowns = st.W.dofmap.index_map.size_global * st.W.dofmap.index_map_bs
     return dict(level=level, quadrature_degree=degree, unknowns=unknowns, ranks=comm.size,
-                set_up_s=comm.allreduce(build, op=max_op()), seconds=seconds, nonzeros=nonzeros)
+                set_up_s=comm.allreduce(build, op=MPI.MAX), seconds=seconds, nonzeros=nonzeros)
 
 
 def render(records: list[dict], machine: str, command: str) -> str:

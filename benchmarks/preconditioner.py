@@ -47,21 +47,15 @@ def blas_library() -> str:
     return ", ".join(sorted(os.path.realpath(path) for path in paths)) or "unknown"
 
 
-def run_case(spec: dict) -> dict:
-    """One run in this process: the record (rank 0) or None."""
-    from mpi4py import MPI
-    from petsc4py import PETSc
-
+def case_config(spec: dict, fem: dict | None = None):
+    """The configuration of a case ``spec`` (and its ``[fem]`` section ``fem``)."""
     from porodolfinx.config import Config, config_from_dict
-    from porodolfinx.driver import Driver
-    from porodolfinx.interval import PeriodicBox
 
-    comm = MPI.COMM_WORLD
     dt, steps = spec["dt"], spec["steps"]
     # the quasi-static sweep: the contraction lasts over the steps (T >= 2 dt), so that every
     # step has work to do
     muscle = dict(MUSCLE, T=max(MUSCLE["T"], 2 * dt)) if spec["sweep"] == "dt_long" else MUSCLE
-    cfg = config_from_dict({
+    return config_from_dict({
         "model": {"kind": "doubly_incompressible", "K": spec["K"], "g0": spec["g0"]},
         "muscle": muscle,
         "domain": {"dim": spec["dim"], "L": 0.5, "cells": spec["level"], "cross_cells": spec["level"], "width": 1.0},
@@ -69,7 +63,21 @@ def run_case(spec: dict) -> dict:
         "output": {"interval": steps * dt},
         "solver": {"linear_solver": spec["solver"], "atol": 1e-8, "rtol": 1e-10, "max_iterations": 12,
                    "reuse_preconditioner": spec.get("reuse_preconditioner", False),
-                   "reuse_jacobian": spec.get("reuse_jacobian", False)}}, Config)
+                   "reuse_jacobian": spec.get("reuse_jacobian", False)},
+        "fem": fem or {}}, Config)
+
+
+def run_case(spec: dict) -> dict:
+    """One run in this process: the record (rank 0) or None."""
+    from mpi4py import MPI
+    from petsc4py import PETSc
+
+    from porodolfinx.driver import Driver
+    from porodolfinx.interval import PeriodicBox
+
+    comm = MPI.COMM_WORLD
+    steps = spec["steps"]
+    cfg = case_config(spec)
     # every Krylov solve to 1e-8 relative, without the default floor at 1% of the Newton tolerance
     PETSc.Options().setValue(cfg.solver.prefix + "newton_ksp_atol", 0.0)
     for key, value in spec.get("petsc_options", {}).items():  # more options of the Newton solver

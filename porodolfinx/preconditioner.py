@@ -204,9 +204,8 @@ def field_blocks_matrix(template: PETSc.Mat, field_of_dof: np.ndarray, mask: np.
     first, last = template.getOwnershipRange()
     rows = np.repeat(np.arange(first, last), np.diff(indptr))
     keep = mask[field_of_dof[rows], field_of_dof[indices]] | (rows == indices)
-    counts = np.add.reduceat(keep, indptr[:-1]) if indices.size else np.zeros(last - first, dtype=int)
-    counts[np.diff(indptr) == 0] = 0
-    new_indptr = np.concatenate(([0], np.cumsum(counts))).astype(PETSc.IntType)
+    kept_before = np.concatenate(([0], np.cumsum(keep)))  # kept entries before each old position
+    new_indptr = kept_before[indptr].astype(PETSc.IntType)
     new_indices = indices[keep].astype(PETSc.IntType)
     matrix = PETSc.Mat().createAIJ(template.getSizes(), csr=(new_indptr, new_indices, np.zeros(new_indices.size)),
                                    comm=template.getComm())

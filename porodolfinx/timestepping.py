@@ -372,7 +372,9 @@ class TimeStepper:
         self._factorised = False
 
     def set_dt(self, dt: float) -> None:
-        self._set_step_size(dt)  # the Jacobian depends on dt
+        if dt != float(self.dt.value):
+            self._factorised = False  # the Jacobian depends on dt
+        self.dt.value = dt
 
     def differential_norm(self, array) -> float:
         """Global 2-norm over the owned dofs of the labels and velocities. The multiplier is
@@ -406,20 +408,15 @@ class TimeStepper:
             self.restore(start)
             raise
         finally:
-            self._set_step_size(dt)
+            self.set_dt(dt)
         self.history = (start[0], dt)
         self.step_index = start[2] + 1
         return NewtonReport(first.iterations + second.iterations, second.residual,
                             first.linear_iterations + second.linear_iterations)
 
-    def _set_step_size(self, dt: float) -> None:
-        if dt != float(self.dt.value):
-            self._factorised = False
-        self.dt.value = dt
-
     def _advance(self, dt: float, ratio: float | None) -> NewtonReport:
         """One step of size ``dt`` (the scheme's ratio dt / dt_prev, or None without history)."""
-        self._set_step_size(dt)
+        self.set_dt(dt)
         if self.scheme.multistep:
             if ratio is not None:
                 self.w_prev.x.array[:] = self.history[0]
