@@ -1,16 +1,17 @@
 """The 3D sponge sneeze: cost and volume bookkeeping at one or more mesh size factors.
 
-Each size factor runs the whole protocol of ``porodolfinx sneeze --dim 3`` (its defaults:
-dt = 60 s, the block solver with a kept preconditioner and exact Newton) in this process
-group, e.g. on 2 ranks:
+Each size factor runs the whole protocol of ``porodolfinx sneeze --dim 3`` (its defaults,
+porodolfinx.cli.DEFAULT_3D: a quarter of the bath with mirror planes, dt = 60 s, the block
+solver with a kept preconditioner and exact Newton; size factor 1 is the default mesh) in
+this process group, e.g. on 2 ranks:
 
-    mpirun -n 2 /usr/bin/python3 benchmarks/sneeze_3d.py [--factors 6] [--output FILE.json]
+    mpirun -n 2 /usr/bin/python3 benchmarks/sneeze_3d.py [--factors 2 1.4 1] [--output FILE.json]
 
-and records cells, unknowns, ranks, steps, Newton and Krylov iterations per step (mean,
+and records cells, cells across the wall, unknowns, ranks, steps, Newton and Krylov iterations per step (mean,
 max), assembly and linear-solve seconds per step, set-up and wall time, peak RSS per rank
 and summed, and the volume checks: the solid volume's relative drift and the water that
 left the body (seepage flux) against the shrinkage of the sponge at the end of the canal
-contraction. Writes FILE.json and FILE.md (default benchmarks/results/sneeze_3d.*).
+contraction (volumes of the whole sponge: four times the quarter's). Writes FILE.json and FILE.md (default benchmarks/results/sneeze_3d.*).
 """
 
 from __future__ import annotations
@@ -29,20 +30,23 @@ from mpi4py import MPI
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
-from porodolfinx.cli import COARSE_3D  # noqa: E402  (the 3D defaults of the command line)
+from geometry.sponge import cells_across_wall  # noqa: E402
+from porodolfinx.cli import DEFAULT_3D  # noqa: E402  (the 3D defaults of the command line)
 from porodolfinx.io import write_text  # noqa: E402
-from porodolfinx.sneeze import run_sneeze  # noqa: E402
+from porodolfinx.driver import Driver  # noqa: E402
+from porodolfinx.sneeze import Sneeze  # noqa: E402
 from porodolfinx.sneeze_config import SneezeConfig  # noqa: E402
 from porodolfinx.sneeze_diagnostics import volume_check  # noqa: E402
 
 
 def run(factor: float, comm) -> dict:
-    sections = {section: dict(values) for section, values in COARSE_3D.items()}
-    sections["mesh"]["size_factor"] = factor
-    cfg = SneezeConfig().replace(sponge=dict(dim=3), **sections)
+    sections = {section: dict(values) for section, values in DEFAULT_3D.items()}
+    sections["sponge"]["dim"] = 3
+    cfg = SneezeConfig().replace(mesh=dict(size_factor=factor), **sections)
     with tempfile.TemporaryDirectory() as tmp:
         path = comm.bcast(tmp if comm.rank == 0 else None)
-        result = run_sneeze(cfg, path, comm, progress=comm.rank == 0, plots=False)
+        scenario = Sneeze(cfg, plots=False)
+        result = Driver(scenario, comm, outdir=path, progress=comm.rank == 0).run()
     st = result.stepper
     msh = st.msh
     steps = max(result.steps, 1)
@@ -54,6 +58,7 @@ def run(factor: float, comm) -> dict:
     slowest = lambda value: comm.allreduce(value, op=MPI.MAX)  # noqa: E731
     return dict(size_factor=factor, completed=result.completed, message=result.message, ranks=comm.size,
                 cells=comm.allreduce(msh.topology.index_map(msh.topology.dim).size_local),
+                cells_across_wall=cells_across_wall(scenario.sponge),
                 unknowns=st.W.dofmap.index_map.size_global * st.W.dofmap.index_map_bs, steps=result.steps,
                 newton_per_step_mean=float(newton.mean()), newton_per_step_max=int(newton.max()),
                 krylov_per_newton_mean=float(per_newton.mean()), krylov_per_newton_max=float(per_newton.max()),
@@ -66,7 +71,8 @@ def run(factor: float, comm) -> dict:
                 water_left_mm3=check.water_left, water_left_vs_shrinkage=check.mismatch)
 
 
-COLUMNS = [("size_factor", "size factor", "{:g}"), ("cells", "cells", "{}"), ("unknowns", "unknowns", "{}"),
+COLUMNS = [("size_factor", "size factor", "{:g}"), ("cells", "cells", "{}"),
+           ("cells_across_wall", "cells across wall", "{:.1f}"), ("unknowns", "unknowns", "{}"),
            ("ranks", "ranks", "{}"), ("steps", "steps", "{}"),
            ("newton_per_step_mean", "Newton/step mean", "{:.1f}"), ("newton_per_step_max", "max", "{}"),
            ("krylov_per_newton_mean", "Krylov/Newton mean", "{:.1f}"), ("krylov_per_newton_max", "max", "{:.0f}"),
@@ -88,7 +94,7 @@ def render(records: list[dict], meta: dict) -> str:
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--factors", type=float, nargs="+", default=[COARSE_3D["mesh"]["size_factor"]])
+    parser.add_argument("--factors", type=float, nargs="+", default=[1.0])
     parser.add_argument("--output", type=Path, default=REPO / "benchmarks" / "results" / "sneeze_3d.json")
     args = parser.parse_args()
     if min(args.factors) <= 0:

@@ -11,6 +11,10 @@ tracts along the mid-wall and across the top of the lips (2D), rings around the
 osculum and vertical wall tracts (3D). The same parameters give the analytic fibre
 curves and the smooth body indicator that the model evaluates at the solid label.
 
+With ``mirror`` only the part x_i >= 0 of every horizontal axis is modelled (a half in
+2D, a quarter in 3D), the cut planes marked ``symmetry`` (mirror planes: free slip for
+both phases); the body, its canals and its fibres are symmetric under those mirrors.
+
 Markers are named constants (:class:`Markers`); the builders take every size and
 id as an argument, build on rank 0 and distribute the mesh to all ranks.
 """
@@ -48,10 +52,11 @@ class Markers:
     osculum: int = 14
     wall_fibres: int = 15
     osculum_fibres: int = 16
+    symmetry: int = 17
 
     def facet_names(self) -> dict[str, int]:
         return {name: getattr(self, name) for name in ("substrate", "bath_walls", "bath_top", "osculum",
-                                                      "wall_fibres", "osculum_fibres")}
+                                                      "wall_fibres", "osculum_fibres", "symmetry")}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -64,7 +69,11 @@ class SpongeGeometry:
     ostia: canals through each wall (0: none), ostium_width their width;
     bath_width, bath_height: the box; lip_depth: depth of the osculum fibres below the top;
     h_fibre, h_body, h_bath: mesh sizes near fibres, near the body surface, far away;
-    transition: width (mm) of the smooth body indicator.
+    body_layer: the size is h_body inside the body and within this distance outside it;
+    body_grading, fibre_grading: distances over which the size grows from h_body (beyond
+    body_layer) and from h_fibre (beyond half a wall thickness from a fibre) to h_bath;
+    transition: width (mm) of the smooth body indicator;
+    mirror: model only x_i >= 0 (each horizontal axis) with mirror planes: 1/2 (2D), 1/4 (3D).
     """
 
     dim: int = 2
@@ -80,7 +89,11 @@ class SpongeGeometry:
     h_fibre: float = 0.1
     h_body: float = 0.15
     h_bath: float = 0.6
+    body_layer: float = 0.4
+    body_grading: float = 2.6
+    fibre_grading: float = 3.75
     transition: float = 0.1
+    mirror: bool = False
 
     def __post_init__(self):
         def need(ok: bool, key: str, allowed: str):
@@ -89,7 +102,9 @@ class SpongeGeometry:
 
         need(self.dim in (2, 3), "dim", "must be 2 or 3")
         for key in ("body_width", "body_height", "wall_thickness", "base_thickness", "ostium_width", "bath_width",
-                    "bath_height", "lip_depth", "h_fibre", "h_body", "h_bath", "transition"):
+                    "bath_height", "lip_depth", "h_fibre", "h_body", "h_bath", "body_layer", "body_grading",
+                    "fibre_grading",
+                    "transition"):
             need(getattr(self, key) > 0, key, "must be > 0")
         need(2 * self.wall_thickness < self.body_width, "wall_thickness", f"must be < body_width/2 = {self.body_width / 2}")
         need(self.base_thickness < self.body_height, "base_thickness", f"must be < body_height = {self.body_height}")
@@ -111,24 +126,31 @@ class SpongeGeometry:
         return [lo + (hi - lo) * (k + 1) / (self.ostia + 1) for k in range(self.ostia)]
 
     @property
+    def copies(self) -> int:
+        """Mirror images of the modelled part that make the whole bath (1 without ``mirror``)."""
+        return 2 ** (self.dim - 1) if self.mirror else 1
+
+    @property
     def volume(self) -> float:
-        """Volume of the bath box (area in 2D), the CAD volume of the whole mesh."""
-        return self.bath_width ** (self.dim - 1) * self.bath_height
+        """Volume of the bath box (area in 2D), the CAD volume of the whole mesh (of the
+        modelled part with ``mirror``)."""
+        return self.bath_width ** (self.dim - 1) * self.bath_height / self.copies
 
     @property
     def body_volume(self) -> float:
-        """CAD volume (area) of the tissue: body minus atrium minus canals."""
+        """CAD volume (area) of the tissue: body minus atrium minus canals (of the modelled part)."""
         w, a, d = self.body_width, 2 * self.atrium_half_width, self.dim
         atrium_depth = self.body_height - self.base_thickness
         tissue = w ** (d - 1) * self.body_height - a ** (d - 1) * atrium_depth
         wall = 0.5 * (w - a)  # canal length through one wall
         per_canal = wall * self.ostium_width * (1 if d == 2 else self.ostium_width)
         walls = 2 if d == 2 else 4
-        return tissue - walls * self.ostia * per_canal
+        return (tissue - walls * self.ostia * per_canal) / self.copies
 
     # -- fibres -------------------------------------------------------------------------
     def fibres(self) -> list:
-        """The muscle fibres as analytic curves (mm), grouped "wall" and "osculum"."""
+        """The muscle fibres of the whole body as analytic curves (mm), grouped "wall" and
+        "osculum" (symmetric under the mirrors: with ``mirror`` the model sees its part of them)."""
         a, h, w = self.atrium_half_width, self.body_height, 0.5 * self.body_width
         mid = 0.5 * (a + w)  # mid-wall
         bottom, top = 0.5 * self.base_thickness, h - 0.5 * self.lip_depth
@@ -175,36 +197,50 @@ class SpongeGeometry:
         return body
 
 
+def _modelled_fibres(geo: SpongeGeometry) -> list:
+    """The fibres that lie in the modelled part (with ``mirror``: x_i >= 0 horizontally)."""
+    if not geo.mirror:
+        return geo.fibres()
+    horizontal = slice(0, geo.dim - 1)
+    return [f for f in geo.fibres() if isinstance(f, RingFibre)
+            or (np.min(f.start[horizontal]) >= 0 and np.min(f.end[horizontal]) >= 0)]
+
+
 def _build_model(geo: SpongeGeometry, markers: Markers) -> list[int]:
     """The OCC model, fragmented so that it conforms to every part; returns the tissue's entities."""
     occ = gmsh.model.occ
     d = geo.dim
     W, H = geo.bath_width, geo.bath_height
     w, a, h = 0.5 * geo.body_width, geo.atrium_half_width, geo.body_height
+    # with mirror planes the boxes start on them (the cuts may reach across: they only remove)
+    low_bath, low_body, low_atrium = (0.0, 0.0, 0.0) if geo.mirror else (-0.5 * W, -w, -a)
+    span = (lambda low, half: half - low)  # noqa: E731  (extent from low to +half)
     if d == 2:
-        bath = occ.addRectangle(-0.5 * W, 0, 0, W, H)
-        outer = occ.addRectangle(-w, 0, 0, 2 * w, h)
+        bath = occ.addRectangle(low_bath, 0, 0, span(low_bath, 0.5 * W), H)
+        outer = occ.addRectangle(low_body, 0, 0, span(low_body, w), h)
         cuts = [(2, occ.addRectangle(-a, geo.base_thickness, 0, 2 * a, h - geo.base_thickness))]
         cuts += [(2, occ.addRectangle(-w, y - 0.5 * geo.ostium_width, 0, 2 * w, geo.ostium_width))
                  for y in geo.ostium_heights()]
         body, _ = occ.cut([(2, outer)], cuts, removeObject=True, removeTool=True)
-        osculum = [(1, occ.addLine(occ.addPoint(-a, h, 0), occ.addPoint(a, h, 0)))]
-        fibre_curves = [(1, occ.addLine(occ.addPoint(*f.start, 0), occ.addPoint(*f.end, 0))) for f in geo.fibres()]
+        osculum = [(1, occ.addLine(occ.addPoint(low_atrium, h, 0), occ.addPoint(a, h, 0)))]
+        fibre_curves = [(1, occ.addLine(occ.addPoint(*f.start, 0), occ.addPoint(*f.end, 0)))
+                        for f in _modelled_fibres(geo)]
         _, children = occ.fragment([(2, bath)], body + osculum + fibre_curves)
     else:
-        bath = occ.addBox(-0.5 * W, -0.5 * W, 0, W, W, H)
-        outer = occ.addBox(-w, -w, 0, 2 * w, 2 * w, h)
+        bath = occ.addBox(low_bath, low_bath, 0, span(low_bath, 0.5 * W), span(low_bath, 0.5 * W), H)
+        outer = occ.addBox(low_body, low_body, 0, span(low_body, w), span(low_body, w), h)
         cuts = [(3, occ.addBox(-a, -a, geo.base_thickness, 2 * a, 2 * a, h - geo.base_thickness))]
         s = geo.ostium_width
         for y in geo.ostium_heights():
             cuts.append((3, occ.addBox(-w, -0.5 * s, y - 0.5 * s, 2 * w, s, s)))
             cuts.append((3, occ.addBox(-0.5 * s, -w, y - 0.5 * s, s, 2 * w, s)))
         body, _ = occ.cut([(3, outer)], cuts, removeObject=True, removeTool=True)
-        osculum = [(2, occ.addRectangle(-a, -a, h, 2 * a, 2 * a))]
+        osculum = [(2, occ.addRectangle(low_atrium, low_atrium, h, span(low_atrium, a), span(low_atrium, a)))]
         fibre_curves = []
-        for f in geo.fibres():
+        for f in _modelled_fibres(geo):
             if isinstance(f, RingFibre):
-                fibre_curves.append((1, occ.addCircle(*f.centre, f.radius)))
+                arc = (0.0, 0.5 * np.pi) if geo.mirror else (0.0, 2 * np.pi)
+                fibre_curves.append((1, occ.addCircle(*f.centre, f.radius, angle1=arc[0], angle2=arc[1])))
             else:
                 fibre_curves.append((1, occ.addLine(occ.addPoint(*f.start), occ.addPoint(*f.end))))
         _, children = occ.fragment([(3, bath)], body + osculum + fibre_curves)
@@ -220,7 +256,7 @@ def _tag_entities(geo: SpongeGeometry, markers: Markers, body: list[int]) -> dic
     gmsh.model.addPhysicalGroup(d, body, markers.body)
     gmsh.model.addPhysicalGroup(d, bath, markers.bath)
     W, H, h, a = geo.bath_width, geo.bath_height, geo.body_height, geo.atrium_half_width
-    groups = {"substrate": [], "bath_walls": [], "bath_top": [], "osculum": []}
+    groups = {"substrate": [], "bath_walls": [], "bath_top": [], "osculum": [], "symmetry": []}
     fibre_curves = {"wall": [], "osculum": []}
     tol = 1e-5 * max(W, H)  # OCC pads bounding boxes
     for _, tag in gmsh.model.getEntities(d - 1):
@@ -234,6 +270,8 @@ def _tag_entities(geo: SpongeGeometry, markers: Markers, body: list[int]) -> dic
         elif any(abs(xmin[i] + 0.5 * W) < tol and abs(xmax[i] + 0.5 * W) < tol
                  or abs(xmin[i] - 0.5 * W) < tol and abs(xmax[i] - 0.5 * W) < tol for i in range(d - 1)):
             groups["bath_walls"].append(tag)
+        elif geo.mirror and any(abs(xmin[i]) < tol and abs(xmax[i]) < tol for i in range(d - 1)):
+            groups["symmetry"].append(tag)
         elif (abs(xmin[vertical] - h) < tol and abs(xmax[vertical] - h) < tol
               and all(xmin[i] > -a - tol and xmax[i] < a + tol for i in range(d - 1))):
             groups["osculum"].append(tag)
@@ -286,9 +324,9 @@ def _size_field(geo: SpongeGeometry, fibre_curves: dict, body: list[int], size_f
     d = geo.dim
     surface = [tag for _, tag in gmsh.model.getBoundary([(d, t) for t in body], oriented=False)]
     near_fibre = _threshold(sum(fibre_curves.values(), []), 1, f * geo.h_fibre, f * geo.h_bath,
-                            0.5 * geo.wall_thickness, 2.0 * geo.body_width)
-    near_body = _threshold(surface, d - 1, f * geo.h_body, f * geo.h_bath, 0.2 * geo.body_width,
-                           1.5 * geo.body_width)
+                            0.5 * geo.wall_thickness, 0.5 * geo.wall_thickness + geo.fibre_grading)
+    near_body = _threshold(surface, d - 1, f * geo.h_body, f * geo.h_bath, geo.body_layer,
+                           geo.body_layer + geo.body_grading)
     field = gmsh.model.mesh.field
     smallest = field.add("Min")
     field.setNumbers(smallest, "FieldsList", [near_fibre, near_body])
@@ -331,6 +369,19 @@ class SpongeMesh:
     geometry: SpongeGeometry
     markers: Markers
     fibre_edges: dict  # group -> (N, 2, dim) array of fibre edge end points (rank 0; empty elsewhere)
+
+
+def cells_across_wall(sponge: SpongeMesh) -> float:
+    """The wall thickness over the mean edge length of the body's cells (all ranks)."""
+    msh = sponge.mesh
+    tdim = msh.topology.dim
+    cells = sponge.cell_tags.find(sponge.markers.body)
+    cells = cells[cells < msh.topology.index_map(tdim).size_local]  # owned only
+    nodes = msh.geometry.x[msh.geometry.dofmap.array.reshape(-1, tdim + 1)[cells]]
+    pairs = [(i, j) for i in range(tdim + 1) for j in range(i + 1, tdim + 1)]
+    lengths = np.concatenate([np.linalg.norm(nodes[:, i] - nodes[:, j], axis=1) for i, j in pairs])
+    total, count = msh.comm.allreduce(float(lengths.sum())), msh.comm.allreduce(lengths.size)
+    return sponge.geometry.wall_thickness / (total / count)
 
 
 def build_sponge_mesh(geo: SpongeGeometry, comm: MPI.Comm = MPI.COMM_WORLD, markers: Markers = Markers(),

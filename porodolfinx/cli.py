@@ -111,27 +111,31 @@ def _cmd_run(args) -> int:
     return EXIT_OK if solution.completed else EXIT_SOLVER_STOPPED
 
 
-# `sneeze --dim 3`: what the config does not set. The coarsest mesh that resolves the walls
-# (2241 cells, 45k unknowns) and 10 steps; the block solver with a kept preconditioner and
-# exact Newton (direct LU costs ~140 s per factorisation there)
-COARSE_3D = {"mesh": {"size_factor": 6.0}, "time": {"dt": 60.0}, "output": {"interval": 60.0},
-             "solver": {"linear_solver": "block", "reuse_jacobian": False, "reuse_preconditioner": True}}
+# `sneeze --dim 3`: what the config does not set. A quarter of the bath with mirror planes,
+# sized so that the wall (0.5 mm) is 3.3 cells across (h_body 0.15 mm, fibre tracts 0.1 mm)
+# while the bath coarsens within 1 mm of the body; 10 steps of 60 s; the block solver with exact
+# Newton, its preconditioner set up afresh each iteration (kept: 50-100 % more Krylov iterations
+# here, slower; benchmarks/results/sneeze_3d.md)
+DEFAULT_3D = {"sponge": {"mirror": True, "body_layer": 0.1, "body_grading": 1.0, "fibre_grading": 0.5,
+                         "h_bath": 1.0},
+              "time": {"dt": 60.0}, "output": {"interval": 60.0},
+              "solver": {"linear_solver": "block", "reuse_jacobian": False}}
 
 
 def sneeze_overrides(dim: int | None, given: dict) -> dict:
     """The sections ``--dim`` adds to a sneeze configuration whose tables are ``given``: the
-    dimension and, in 3D, what of :data:`COARSE_3D` the file does not set. A file that names
+    dimension and, in 3D, what of :data:`DEFAULT_3D` the file does not set. A file that names
     ``[solver] linear_solver`` keeps that solver's own defaults."""
     if dim is None:
         return {}
     overrides = {"sponge": {"dim": dim}}
     if dim == 3:
-        for section, values in COARSE_3D.items():
+        for section, values in DEFAULT_3D.items():
             if section == "solver" and "linear_solver" in given.get(section, {}):
                 continue
             unset = {k: v for k, v in values.items() if k not in given.get(section, {})}
             if unset:
-                overrides[section] = unset
+                overrides.setdefault(section, {}).update(unset)
     return overrides
 
 
@@ -174,7 +178,8 @@ def build_parser() -> argparse.ArgumentParser:
     validate.add_argument("--sneeze", action="store_true",
                           help="check as a sneeze configuration (automatic when it has a sneeze-only section)")
     sneeze = add("sneeze", _cmd_sneeze, "a sponge in its water bath contracts and expels water (2D or 3D, MPI-parallel)")
-    sneeze.add_argument("--dim", type=int, choices=(2, 3), default=None, help="2D section (default) or coarse 3D")
+    sneeze.add_argument("--dim", type=int, choices=(2, 3), default=None,
+                        help="2D section (default) or the 3D quarter model (about 25 min on 2 ranks)")
     sneeze.add_argument("--restart", type=Path, default=None, metavar="DIR",
                         help="continue from the checkpoint in DIR/checkpoint (same number of MPI ranks)")
     return parser

@@ -420,6 +420,9 @@ class SolverConfig:
     assembled afresh (Newton stays quadratic); rebuilt when dt changes, when a solve
     takes more than twice the Krylov iterations of the first solve after the set-up, or
     when a solve fails (then the solve is retried once).
+    linear_rtol (block solver): the Krylov solve's relative tolerance. Newton still stops on
+    its own residual tolerance, so a looser one (an inexact Newton) costs no accuracy, only
+    Newton iterations once it no longer contracts them.
     """
 
     atol: float = 1e-16
@@ -430,9 +433,12 @@ class SolverConfig:
     reuse_jacobian: bool = False
     reuse_contraction: float = 0.25
     reuse_preconditioner: bool = False
+    linear_rtol: float = 1e-8
 
     def __post_init__(self):
         _require_finite("solver", self)
+        _require(0.0 < self.linear_rtol < 1.0, "solver", "linear_rtol", self.linear_rtol,
+                 "must satisfy 0 < linear_rtol < 1")
         _require(self.atol > 0.0, "solver", "atol", self.atol, "must be > 0")
         _require(self.rtol > 0.0, "solver", "rtol", self.rtol, "must be > 0")
         _require(self.max_iterations >= 1, "solver", "max_iterations", self.max_iterations, "must be >= 1")

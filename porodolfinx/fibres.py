@@ -123,6 +123,9 @@ def reference_direction(fibres, X, width: float) -> tuple[np.ndarray, np.ndarray
     return a0, weights.sum(axis=0)
 
 
+TANGENT_FLOOR = 1e-30  # of |F a0|^2 (1 on a fibre's tract)
+
+
 class FibreMuscle:
     """Active stress of fibre groups driven by their own time courses (UFL, any dimension).
 
@@ -160,6 +163,7 @@ class FibreMuscle:
         total = 0
         for fibre in self.fibres:
             pushed = solid.F * fibre.tangent(Xmm)
+            # the floor keeps a ring's axis (tangent 0, weight e^-36 there) finite: 0/0 otherwise
             total = total + (self.amplitude[fibre.group] * activation_weight(fibre, Xmm, self.width)
-                             * ufl.outer(pushed, pushed) / ufl.dot(pushed, pushed))
+                             * ufl.outer(pushed, pushed) / (ufl.dot(pushed, pushed) + TANGENT_FLOOR))
         return total

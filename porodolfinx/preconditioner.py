@@ -59,22 +59,29 @@ FIELDS_OF_SPLIT = {"labels": (0, 1), "velocity": (2, 3), "mu": (4,), "p": (4,)}
 SCREENING_FLOOR = 1e-8  # 1 - c_inf/c0 >= this (at c_inf = c0 the screened part vanishes)
 
 
-def block_options(newton_atol: float, dim: int) -> dict[str, str]:
+def block_options(newton_atol: float, dim: int, rtol: float = 1e-8) -> dict[str, str]:
     """Tuned defaults of the block solver (keys relative to the Newton solver's prefix) on a
-    mesh of dimension ``dim``; the Krylov solve stops at 1e-8 relative or at 1% of the Newton
-    tolerance ``newton_atol``."""
+    mesh of dimension ``dim``; the Krylov solve stops at ``rtol`` relative or at 1% of the
+    Newton tolerance ``newton_atol``."""
     # classical coarsening and interpolation: with HMIS, ext+i and aggressive coarsening the
     # counts grew 14% per refinement in 2D, with these 9% (benchmarks/preconditioner.py)
     amg = {"pc_type": "hypre", "pc_hypre_type": "boomeramg", "pc_hypre_boomeramg_strong_threshold": "0.5",
            "pc_hypre_boomeramg_coarsen_type": "Falgout", "pc_hypre_boomeramg_interp_type": "classical",
            "pc_hypre_boomeramg_agg_nl": "0"}
-    options = {"ksp_type": "fgmres", "ksp_rtol": "1e-8", "ksp_atol": f"{0.01 * newton_atol:g}", "ksp_max_it": "300",
+    options = {"ksp_type": "fgmres", "ksp_rtol": f"{rtol:g}", "ksp_atol": f"{0.01 * newton_atol:g}",
+               "ksp_max_it": "300",
                "ksp_gmres_restart": "150", "pc_type": "fieldsplit", "pc_fieldsplit_type": "multiplicative",
                "pc_fieldsplit_off_diag_use_amat": "true"}  # the true couplings in the triangular sweep
-    for split in ("labels", "p"):  # mass-like blocks: ILU(0) on overlapping subdomains (block
-        # Jacobi dropped the couplings across ranks: 16 instead of 12 iterations on 2 ranks)
+    for split in ("labels", "p"):  # ILU(0) on overlapping subdomains (block Jacobi dropped the
+        # couplings across ranks: 16 instead of 12 iterations on 2 ranks)
         options.update({f"fieldsplit_{split}_ksp_type": "preonly", f"fieldsplit_{split}_pc_type": "asm",
                         f"fieldsplit_{split}_pc_asm_overlap": "1", f"fieldsplit_{split}_sub_pc_type": "ilu"})
+    # the labels' block is mass plus transport; where the transport dominates (a step of many
+    # cells' travel: free water at large dt) one ILU sweep is far from its inverse. GMRES to 1e-2
+    # (one or two sweeps where the mass dominates): in the 3D sneeze 27-34 instead of 42-47 outer
+    # iterations, in 2D at dt = 1e3 50 instead of 85 (benchmarks/results/preconditioner_dt.md)
+    options.update({"fieldsplit_labels_ksp_type": "gmres", "fieldsplit_labels_ksp_rtol": "1e-2",
+                    "fieldsplit_labels_ksp_max_it": "100"})
     options["fieldsplit_velocity_ksp_type"] = "preonly"
     options["fieldsplit_velocity_nodal_ksp_type"] = "preonly"
     options.update({f"fieldsplit_velocity_nodal_{key}": value for key, value in amg.items()})

@@ -152,6 +152,9 @@ def sneeze_boundary(sponge, section) -> BoundarySetup:
         BoundaryCondition("bath_top", "fluid", section.bath_top),
         BoundaryCondition("bath_top", "solid", "free_slip"),
     )
+    if sponge.geometry.mirror:  # mirror planes: no flow across, no tangential traction
+        conditions += (BoundaryCondition("symmetry", "fluid", "free_slip"),
+                       BoundaryCondition("symmetry", "solid", "free_slip"))
     return BoundarySetup(sponge.facet_tags, sponge.markers.facet_names(), conditions)
 
 
@@ -225,7 +228,7 @@ class Sneeze(Scenario):
         self.muscle = TissueMuscle(msh, self.fibres, cfg.protocol.fibre_width,
                                    sneeze_time_courses(cfg.protocol, self.units.time), self.tissue)
         closed = cfg.boundary.bath_top != "open"  # then mu is defined up to a constant: pin it
-        corner = [-0.5 * geo.bath_width] * (geo.dim - 1) + [0.0]
+        corner = [0.0 if geo.mirror else -0.5 * geo.bath_width] * (geo.dim - 1) + [0.0]
         self.stepper = TimeStepper(self.core, msh, pin_point=corner if closed else None,
                                    boundary=sneeze_boundary(self.sponge, cfg.boundary), material=material,
                                    muscle=self.muscle)
@@ -255,10 +258,12 @@ class Sneeze(Scenario):
         return exports
 
     def columns(self):
-        return sneeze_columns(self.units, self.cfg.sponge.dim)
+        return sneeze_columns(self.units, self.cfg.sponge.dim, self.cfg.sponge.copies)
 
     def describe(self) -> str:
-        return f"{self.cfg.sponge.dim}D sponge, time unit {self.units.time:.3g} s"
+        geo = self.cfg.sponge
+        part = f", modelled 1/{geo.copies} with mirror planes" if geo.mirror else ""
+        return f"{geo.dim}D sponge{part}, time unit {self.units.time:.3g} s"
 
     def progress_note(self, t: float) -> str:
         return sneeze_phase(self.cfg.protocol, t * self.units.time)

@@ -164,12 +164,15 @@ class SneezeFem(FemConfig):
 
 @dataclasses.dataclass(frozen=True)
 class SneezeSolver(SolverConfig):
-    """As [solver], with a modified Newton (kept Jacobian) and tolerances for O(1e-4) fields."""
+    """As [solver], with a modified Newton (kept Jacobian) and tolerances for O(1e-4) fields; the
+    block solver's Krylov solve to 1e-5 (3D sneeze: 18-21 instead of 27-34 iterations per Newton
+    iteration, the same Newton iterations, benchmarks/results/sneeze_3d.md)."""
 
     atol: float = 1e-12
     rtol: float = 1e-10
     max_iterations: int = 40
     reuse_jacobian: bool = True
+    linear_rtol: float = 1e-5
     prefix: str = "porodolfinx_sneeze_"
 
 
@@ -229,6 +232,8 @@ def check_mesh_file(cfg: SneezeConfig) -> None:
         required = {"body": (dim, markers.body), "bath": (dim, markers.bath)}
         required.update({name: (dim - 1, getattr(markers, name)) for name in ("substrate", "bath_walls", "bath_top",
                                                                            "osculum")})
+        if cfg.sponge.mirror:
+            required["symmetry"] = (dim - 1, markers.symmetry)
         if cfg.protocol.wall_amplitude > 0:
             required["wall_fibres"] = (1, markers.wall_fibres)
         if cfg.protocol.osculum_amplitude > 0:

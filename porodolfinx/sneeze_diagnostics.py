@@ -121,21 +121,28 @@ def volume_check(series: dict, protocol) -> VolumeCheck:
                        solid_drift=float(np.abs(solid - solid[0]).max() / solid[0]))
 
 
-def sneeze_columns(units, dim: int) -> list[Column]:
+def sneeze_columns(units, dim: int, copies: int = 1) -> list[Column]:
     """The time series of a ``dim``-dimensional sneeze in physical units
     (:class:`porodolfinx.sneeze.Units`; volumes in mm^3, in 2D per mm of depth), with the units
-    written to units.json."""
+    written to units.json. A model of 1/``copies`` of the bath (mirror planes) reports the
+    whole sponge: volumes, energies, powers and the vertical momentum times ``copies``; the
+    horizontal momenta are the modelled part's (the whole body's vanish by symmetry)."""
     momentum = units.density * MM ** 3 * MM / units.time  # kg m/s
-    energy = units.stress * MM ** 3  # J
+    energy = units.stress * MM ** 3 * copies  # J
+    vertical = dim - 1
+
+    def momentum_column(name: str, axis: int) -> Column:
+        whole = copies == 1 or axis == vertical
+        unit = "kg m/s" + ("" if whole else " (of the modelled part)")
+        return Column(name if axis == 0 else f"{name}_{axis}", momentum * (copies if whole else 1), unit)
+
     columns = [Column("t", units.time, "s"),
-               Column("expelled_volume", 1.0, "mm^3 (2D: mm^2, i.e. mm^3 per mm of depth)"),
-               Column("outflow_volume", 1.0, "mm^3 (consistent flux)"),
-               Column("outflow_surface_volume", 1.0, "mm^3 (surface integral)")]
-    columns += [Column(name, 1.0, "mm^3") for name in ("sponge_volume", "solid_volume", "sponge_solid",
-                                                       "water_left_sponge")]
-    columns += [Column(name, momentum, "kg m/s" if name in ("M_s", "M_f") else "")
-                for name in ("M_s", "M_f", "M")]
-    columns += [Column(f"{name}_{i}", momentum) for i in range(1, dim) for name in ("M_s", "M_f", "M")]
+               Column("expelled_volume", copies, "mm^3 (2D: mm^2, i.e. mm^3 per mm of depth)"),
+               Column("outflow_volume", copies, "mm^3 (consistent flux)"),
+               Column("outflow_surface_volume", copies, "mm^3 (surface integral)")]
+    columns += [Column(name, copies, "mm^3") for name in ("sponge_volume", "solid_volume", "sponge_solid",
+                                                          "water_left_sponge")]
+    columns += [momentum_column(name, axis) for axis in range(dim) for name in ("M_s", "M_f", "M")]
     columns += [Column("E", energy, "J"), Column("dissipation", energy / units.time, "W"),
                 Column("muscle_power", energy / units.time, "W"),
                 Column("osculum_tension", 1.0, "tissue modulus"), Column("wall_tension", 1.0, "tissue modulus"),

@@ -47,21 +47,22 @@ def plot_sneeze(series: dict, outdir: Path, cfg) -> list[Path]:
     import matplotlib.pyplot as plt
 
     t = series["t"]
+    unit = "mm^2" if cfg.sponge.dim == 2 else "mm^3"  # 2D: per mm of depth
     fig, axes = plt.subplots(3, 1, figsize=(7, 8), sharex=True)
     axes[0].plot(t, series["expelled_volume"], label="through the osculum")
     axes[0].plot(t, series["water_left_sponge"], "--", label="left the body (seepage flux)")
     axes[0].plot(t, series["sponge_volume"][0] - series["sponge_volume"], ":", label="decrease of sponge volume")
-    axes[0].set_ylabel("water volume [mm^3]")
+    axes[0].set_ylabel(f"water volume [{unit}]")
     axes[0].legend()
     axes[1].plot(t, series["sponge_volume"])
-    axes[1].set_ylabel("sponge volume [mm^3]")
+    axes[1].set_ylabel(f"sponge volume [{unit}]")
     axes[2].plot(t, series["osculum_tension"], label="osculum fibres")
     axes[2].plot(t, series["wall_tension"], label="wall fibres")
     axes[2].set_ylabel("tension / E")
     axes[2].set_xlabel("t [s]")
     axes[2].legend()
-    unit = "mm^2 (per mm depth)" if cfg.sponge.dim == 2 else "mm^3"
-    fig.suptitle(f"sponge sneeze, {cfg.sponge.dim}D (volumes in {unit})")
+    depth = " per mm of depth" if cfg.sponge.dim == 2 else ""
+    fig.suptitle(f"sponge sneeze, {cfg.sponge.dim}D (volumes in {unit}{depth})")
     fig.tight_layout()
     path = outdir / "sneeze_volumes.png"
     with atomic_path(path) as tmp:

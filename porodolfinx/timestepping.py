@@ -61,7 +61,7 @@ def petsc_options(cfg: Config, dim: int) -> dict[str, str]:
     if cfg.solver.linear_solver == "mumps":
         return {"ksp_type": "preonly", "pc_type": "lu", "pc_factor_mat_solver_type": "mumps"}
     if cfg.solver.linear_solver == "block":
-        return block_options(cfg.solver.atol, dim)
+        return block_options(cfg.solver.atol, dim, cfg.solver.linear_rtol)
     return {}
 
 

@@ -126,18 +126,22 @@ def test_reduced1d_writes_the_shared_1d_outputs(shared_tmp_path, comm):
 
 
 def test_sneeze_3d_defaults_to_the_block_solver_unless_a_solver_is_named():
-    """``sneeze --dim 3`` runs the block solver with a kept preconditioner and exact Newton
+    """``sneeze --dim 3`` runs the block solver with exact Newton (a fresh preconditioner)
     (MUMPS needs minutes per 3D factorisation); a file that names ``linear_solver`` keeps
     the defaults of its solver, and its other [solver] keys stay its own. Bug it catches:
-    the 3D solver defaults forced onto a run that chose MUMPS (exact Newton with LU)."""
+    the 3D solver defaults forced onto a run that chose MUMPS (exact Newton with LU); the 3D
+    geometry defaults replacing the dimension or a file's own [sponge] keys."""
     from porodolfinx.cli import sneeze_overrides
     from porodolfinx.sneeze_config import SneezeConfig
 
     chosen = SneezeConfig().replace(**sneeze_overrides(3, {}))
     assert (chosen.sponge.dim, chosen.solver.linear_solver) == (3, "block")
-    assert chosen.solver.reuse_preconditioner and not chosen.solver.reuse_jacobian
+    assert chosen.sponge.mirror and chosen.sponge.copies == 4  # the quarter model
+    assert not chosen.solver.reuse_preconditioner and not chosen.solver.reuse_jacobian
     mumps = SneezeConfig().replace(**sneeze_overrides(3, {"solver": {"linear_solver": "mumps"}}))
     assert mumps.solver == SneezeConfig().solver  # the sneeze's MUMPS defaults (kept Jacobian)
     partial = sneeze_overrides(3, {"solver": {"reuse_jacobian": True}, "mesh": {"size_factor": 4.0}})
-    assert partial["solver"] == {"linear_solver": "block", "reuse_preconditioner": True} and "mesh" not in partial
+    assert partial["solver"] == {"linear_solver": "block"} and "mesh" not in partial
+    whole = SneezeConfig().replace(**sneeze_overrides(3, {"sponge": {"mirror": False}}))
+    assert whole.sponge.dim == 3 and not whole.sponge.mirror  # a file's own geometry key wins
     assert sneeze_overrides(2, {}) == {"sponge": {"dim": 2}} and sneeze_overrides(None, {}) == {}

@@ -6,7 +6,7 @@ import ufl
 from dolfinx import fem
 from mpi4py import MPI
 
-from geometry.sponge import GeometryError, SpongeGeometry, build_sponge_mesh
+from geometry.sponge import GeometryError, SpongeGeometry, build_sponge_mesh, cells_across_wall
 from porodolfinx.fibres import reference_direction
 
 COARSE = {2: 3.0, 3: 4.0}
@@ -53,7 +53,54 @@ def test_markers_volumes_and_fibres(dim, comm, shared_tmp_path):
 
 
 @pytest.mark.parametrize("key, value", [("wall_thickness", 1.0), ("base_thickness", 3.0), ("bath_width", 1.0),
-                                        ("ostia", -1), ("h_fibre", 0.0), ("dim", 4)])
+                                        ("ostia", -1), ("h_fibre", 0.0), ("dim", 4), ("body_layer", -0.1)])
 def test_bad_dimensions_are_refused(key, value):
     with pytest.raises(GeometryError, match=rf"\[geometry\] {key} = "):
         SpongeGeometry(**{key: value})
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_mirror_model_is_the_part_of_the_whole(dim, comm):
+    """``mirror``: the mesh covers x_i >= 0 horizontally, its regions have 1/2 (2D) or 1/4 (3D) of
+    the whole CAD volumes, the cut planes are marked ``symmetry`` and lie on x_i = 0, and the
+    meshed fibres are the modelled part of the analytic ones. Bugs it catches: a body box not cut
+    at the plane (volume 2x or 4x), the plane's facets tagged as bath walls (their condition would
+    differ), a full ring meshed outside the quarter."""
+    geo = SpongeGeometry(dim=dim, mirror=True)
+    whole = SpongeGeometry(dim=dim)
+    assert geo.copies == 2 ** (dim - 1) and abs(geo.body_volume * geo.copies - whole.body_volume) <= 1e-12
+    sponge = build_sponge_mesh(geo, comm, size_factor=COARSE[dim])
+    msh, markers = sponge.mesh, sponge.markers
+    dx = ufl.Measure("dx", domain=msh, subdomain_data=sponge.cell_tags)
+    assert abs(_volume(msh, dx) - whole.volume / geo.copies) <= 1e-6 * geo.volume
+    assert abs(_volume(msh, dx(markers.body)) - whole.body_volume / geo.copies) <= 1e-6 * geo.body_volume
+    horizontal = msh.geometry.x[:, :dim - 1]
+    assert comm.allreduce(float(horizontal.min()), op=MPI.MIN) >= -1e-12
+    plane = sponge.facet_tags.find(markers.symmetry)
+    assert comm.allreduce(len(plane), op=MPI.SUM) > 0
+    from dolfinx import cpp
+
+    nodes = cpp.mesh.entities_to_geometry(msh._mesh, dim - 1, plane, False)  # noqa: SLF001 (0.5.2 API)
+    on_plane = np.abs(msh.geometry.x[nodes][..., :dim - 1]).max(axis=1).min(axis=1) if len(plane) else np.zeros(0)
+    assert np.all(on_plane <= 1e-12)  # each facet lies on one plane x_i = 0
+    walls = sponge.facet_tags.find(markers.bath_walls)
+    wall_nodes = cpp.mesh.entities_to_geometry(msh._mesh, dim - 1, walls, False)  # noqa: SLF001
+    assert np.all(np.abs(msh.geometry.x[wall_nodes][..., :dim - 1]).max(axis=(1, 2)) >= 0.5 * geo.bath_width - 1e-9)
+    if comm.rank == 0:
+        for group, edges in sponge.fibre_edges.items():
+            points = edges.reshape(-1, dim)
+            assert len(points) > 0 and points[:, :dim - 1].min() >= -1e-9, group
+            distance = [min(f.distance_numpy(p) for f in geo.fibres() if f.group == group) for p in points]
+            assert max(distance) <= 1e-6, group
+
+
+def test_3d_default_mesh_resolves_the_wall(comm):
+    """The mesh of ``sneeze --dim 3`` (porodolfinx.cli.DEFAULT_3D, size factor 1) has at least
+    3 cells across the 0.5 mm wall (measured 3.3; the 2D default 5.3), in a quarter of the bath.
+    Bug it catches: 3D defaults that leave the wall one or two cells thick (size factor 6: 1.2)."""
+    from porodolfinx.cli import DEFAULT_3D
+
+    geo = SpongeGeometry(dim=3, **DEFAULT_3D["sponge"])
+    assert geo.mirror
+    sponge = build_sponge_mesh(geo, comm)
+    assert cells_across_wall(sponge) >= 3.0

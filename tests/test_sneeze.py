@@ -66,6 +66,26 @@ def test_water_leaving_the_body_matches_its_shrinkage_better_at_smaller_steps(co
     assert 0 < mismatch[1] < 0.7 * mismatch[0] < 0.05, mismatch
 
 
+def test_half_sponge_with_a_mirror_plane_matches_the_whole_one(coarse, tmp_path_factory):
+    """The half model (``[sponge] mirror``: x >= 0, free slip for both phases on the plane x = 0),
+    reported as the whole sponge, against the whole sponge on the same mesh sizes: the shrinkage
+    at the end of the canal contraction agrees to 1.1e-4 (its mesh differs), the solid volume is
+    conserved to 1e-8 and the water that left the body matches the shrinkage (3.0 %). Bugs it
+    catches: the mirror plane as a no-slip wall (shrinkage 3.4 % off), without its condition
+    (the solid leaks across it: solid volume drift 1.4e-3), the volumes not doubled."""
+    from mpi4py import MPI
+
+    comm = MPI.COMM_WORLD
+    path = comm.bcast(str(tmp_path_factory.mktemp("mirror")) if comm.rank == 0 else None)
+    half = run_sneeze(COARSE.replace(sponge=dict(mirror=True)), path, comm, progress=False, plots=False)
+    assert half.completed, half.message
+    whole, mirrored = (volume_check(result.series, COARSE.protocol) for result in (coarse, half))
+    assert abs(mirrored.shrinkage - whole.shrinkage) < 2e-3 * whole.shrinkage, (mirrored, whole)
+    assert mirrored.solid_drift < 1e-8
+    assert abs(mirrored.mismatch) < 0.05
+    assert abs(half.series["sponge_volume"][0] - coarse.series["sponge_volume"][0]) < 1e-6 * whole.shrinkage
+
+
 def test_zero_activation_stays_at_rest(tmp_path_factory):
     from mpi4py import MPI
 
