@@ -79,7 +79,9 @@ def block_options(newton_atol: float, dim: int, rtol: float = 1e-8) -> dict[str,
     # the labels' block is mass plus transport; where the transport dominates (a step of many
     # cells' travel: free water at large dt) one ILU sweep is far from its inverse. GMRES to 1e-2
     # (one or two sweeps where the mass dominates): in the 3D sneeze 27-34 instead of 42-47 outer
-    # iterations, in 2D at dt = 1e3 50 instead of 85 (benchmarks/results/preconditioner_dt.md)
+    # iterations; on the periodic box (benchmarks/results/preconditioner_dt.md) 2D midpoint 109
+    # instead of 176 at dt = 1e4, 2D BDF2 88 at 1e3 (one sweep: no convergence), but 3D BDF2
+    # 59 and 146 instead of 43 and 119 at 1e2 and 1e3
     options.update({"fieldsplit_labels_ksp_type": "gmres", "fieldsplit_labels_ksp_rtol": "1e-2",
                     "fieldsplit_labels_ksp_max_it": "100"})
     options["fieldsplit_velocity_ksp_type"] = "preonly"
