@@ -86,6 +86,30 @@ def test_half_sponge_with_a_mirror_plane_matches_the_whole_one(coarse, tmp_path_
     assert abs(half.series["sponge_volume"][0] - coarse.series["sponge_volume"][0]) < 1e-6 * whole.shrinkage
 
 
+def test_quarter_3d_sponge_takes_a_step(tmp_path_factory):
+    """One step (60 s, the osculum contracting) of the 3D quarter model of ``sneeze --dim 3`` on a
+    coarse mesh (size factor 6): Newton converges, the solid volume holds to 1e-3 (1.1e-4 here,
+    2.8e-4 over the whole protocol on this mesh) and the sponge shrinks by more than 0.1 %
+    (0.27 %: the ring squeezes the lip). Bug it catches:
+    the osculum ring's stress F a0 (x) F a0 / |F a0|^2 without its floor, 0/0 on the ring's
+    axis, which the quarter mesh's cells touch (the first residual was NaN)."""
+    from mpi4py import MPI
+
+    from porodolfinx.cli import DEFAULT_3D
+
+    comm = MPI.COMM_WORLD
+    sections = {section: dict(values) for section, values in DEFAULT_3D.items()}
+    sections["sponge"]["dim"] = 3
+    sections["time"]["t_end"] = 60.0
+    cfg = SneezeConfig().replace(mesh=dict(size_factor=6.0), **sections)
+    path = comm.bcast(str(tmp_path_factory.mktemp("quarter")) if comm.rank == 0 else None)
+    result = run_sneeze(cfg, path, comm, progress=False, plots=False)
+    assert result.completed, result.message
+    s = result.series
+    assert np.abs(s["solid_volume"] - s["solid_volume"][0]).max() < 1e-3 * s["solid_volume"][0]
+    assert s["sponge_volume"][-1] < (1 - 1e-3) * s["sponge_volume"][0], s["sponge_volume"]  # 0.27 %
+
+
 def test_zero_activation_stays_at_rest(tmp_path_factory):
     from mpi4py import MPI
 
