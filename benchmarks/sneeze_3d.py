@@ -11,7 +11,8 @@ and records cells, cells across the wall, unknowns, ranks, steps, Newton and Kry
 max), assembly and linear-solve seconds per step, set-up and wall time, peak RSS per rank
 and summed, and the volume checks: the solid volume's relative drift and the water that
 left the body (seepage flux) against the shrinkage of the sponge at the end of the canal
-contraction (volumes of the whole sponge: four times the quarter's). Writes FILE.json and FILE.md (default benchmarks/results/sneeze_3d.*).
+contraction (volumes of the whole sponge: four times the quarter's). Writes FILE.json and
+FILE.md (default benchmarks/results/sneeze_3d.*).
 """
 
 from __future__ import annotations
@@ -31,7 +32,7 @@ REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
 from geometry.sponge import cells_across_wall  # noqa: E402
-from porodolfinx.cli import DEFAULT_3D  # noqa: E402  (the 3D defaults of the command line)
+from porodolfinx.cli import sneeze_overrides  # noqa: E402  (the 3D defaults of the command line)
 from porodolfinx.io import write_text  # noqa: E402
 from porodolfinx.driver import Driver  # noqa: E402
 from porodolfinx.sneeze import Sneeze  # noqa: E402
@@ -40,9 +41,7 @@ from porodolfinx.sneeze_diagnostics import volume_check  # noqa: E402
 
 
 def run(factor: float, comm) -> dict:
-    sections = {section: dict(values) for section, values in DEFAULT_3D.items()}
-    sections["sponge"]["dim"] = 3
-    cfg = SneezeConfig().replace(mesh=dict(size_factor=factor), **sections)
+    cfg = SneezeConfig().replace(**sneeze_overrides(3, {})).replace(mesh=dict(size_factor=factor))
     with tempfile.TemporaryDirectory() as tmp:
         path = comm.bcast(tmp if comm.rank == 0 else None)
         scenario = Sneeze(cfg, plots=False)

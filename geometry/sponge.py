@@ -103,8 +103,7 @@ class SpongeGeometry:
         need(self.dim in (2, 3), "dim", "must be 2 or 3")
         for key in ("body_width", "body_height", "wall_thickness", "base_thickness", "ostium_width", "bath_width",
                     "bath_height", "lip_depth", "h_fibre", "h_body", "h_bath", "body_layer", "body_grading",
-                    "fibre_grading",
-                    "transition"):
+                    "fibre_grading", "transition"):
             need(getattr(self, key) > 0, key, "must be > 0")
         need(2 * self.wall_thickness < self.body_width, "wall_thickness", f"must be < body_width/2 = {self.body_width / 2}")
         need(self.base_thickness < self.body_height, "base_thickness", f"must be < body_height = {self.body_height}")

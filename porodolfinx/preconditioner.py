@@ -74,8 +74,9 @@ def block_options(newton_atol: float, dim: int, rtol: float = 1e-8) -> dict[str,
                "pc_fieldsplit_off_diag_use_amat": "true"}  # the true couplings in the triangular sweep
     for split in ("labels", "p"):  # ILU(0) on overlapping subdomains (block Jacobi dropped the
         # couplings across ranks: 16 instead of 12 iterations on 2 ranks)
-        options.update({f"fieldsplit_{split}_ksp_type": "preonly", f"fieldsplit_{split}_pc_type": "asm",
-                        f"fieldsplit_{split}_pc_asm_overlap": "1", f"fieldsplit_{split}_sub_pc_type": "ilu"})
+        options.update({f"fieldsplit_{split}_pc_type": "asm", f"fieldsplit_{split}_pc_asm_overlap": "1",
+                        f"fieldsplit_{split}_sub_pc_type": "ilu"})
+    options["fieldsplit_p_ksp_type"] = "preonly"  # a mass matrix
     # the labels' block is mass plus transport; where the transport dominates (a step of many
     # cells' travel: free water at large dt) one ILU sweep is far from its inverse. GMRES to 1e-2
     # (one or two sweeps where the mass dominates): in the 3D sneeze 27-34 instead of 42-47 outer

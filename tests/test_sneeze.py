@@ -95,13 +95,10 @@ def test_quarter_3d_sponge_takes_a_step(tmp_path_factory):
     axis, which the quarter mesh's cells touch (the first residual was NaN)."""
     from mpi4py import MPI
 
-    from porodolfinx.cli import DEFAULT_3D
+    from porodolfinx.cli import sneeze_overrides
 
     comm = MPI.COMM_WORLD
-    sections = {section: dict(values) for section, values in DEFAULT_3D.items()}
-    sections["sponge"]["dim"] = 3
-    sections["time"]["t_end"] = 60.0
-    cfg = SneezeConfig().replace(mesh=dict(size_factor=6.0), **sections)
+    cfg = SneezeConfig().replace(**sneeze_overrides(3, {})).replace(mesh=dict(size_factor=6.0), time=dict(t_end=60.0))
     path = comm.bcast(str(tmp_path_factory.mktemp("quarter")) if comm.rank == 0 else None)
     result = run_sneeze(cfg, path, comm, progress=False, plots=False)
     assert result.completed, result.message
