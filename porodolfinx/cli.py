@@ -121,7 +121,9 @@ DEFAULT_3D = {"sponge": {"mirror": True, "body_layer": 0.1, "body_grading": 1.0,
               # the block preconditioner does not converge yet with the water's viscosity (its Schur
               # part has no viscous term: 300 iterations at 6.9e-8), the pump (at 4.9e-5 in the 2D
               # sneeze's first step) or the osculum's plug (at 9.4e-4 as it closes)
-              "material": {"viscous_water": False}, "pump": {"enabled": False},
+              # without the pump the tight tissue (which lets the pump inflate the 2D sponge) only
+              # slows the drainage: the 3D run keeps the permeability it was measured at
+              "material": {"viscous_water": False, "permeability": 1e-10}, "pump": {"enabled": False},
               "protocol": {"front_width": 0.5, "osculum_closure": 0.0},
               "time": {"dt": 60.0}, "output": {"interval": 60.0},
               # Newton to 1e-11: the block solver's Krylov residual floors at 5e-12 in the valves' steps

@@ -312,9 +312,10 @@ class BlockPreconditioner:
         return (mass * lam * q + laplace * ufl.inner(ufl.grad(lam), ufl.grad(q))) * model.dx
 
     # -- setup ---------------------------------------------------------------------------
-    def create_matrices(self, template: PETSc.Mat, assemble_into):
+    def create_matrices(self, template: PETSc.Mat):
         """P and the screened Schur part (its mu block), with the Jacobian ``template``'s pattern
-        cut to their field blocks, assembled at the current state by ``assemble_into(form, Mat)``."""
+        cut to their field blocks, zero: the stepper assembles them (:meth:`assemble`) with the
+        first Jacobian."""
         field_of_dof = self._field_of_dof()
         fields = len(self.stepper.collapsed)
         same_split = np.zeros((fields, fields), dtype=bool)  # P couples the fields of a split only
@@ -326,7 +327,8 @@ class BlockPreconditioner:
             mu_only = np.zeros_like(same_split)
             mu_only[np.ix_(FIELDS_OF_SPLIT["mu"], FIELDS_OF_SPLIT["mu"])] = True
             self.screened_full = field_blocks_matrix(template, field_of_dof, mu_only)
-        self.assemble(assemble_into)
+            is_mu = self.index_sets["mu"]
+            self.screened = self.screened_full.createSubMatrix(is_mu, is_mu)
         return self.P
 
     def _field_of_dof(self) -> np.ndarray:
@@ -343,11 +345,7 @@ class BlockPreconditioner:
         assemble_into(self.P_form, self.P)
         if self.doubly:
             assemble_into(self.screened_form, self.screened_full)
-            is_mu = self.index_sets["mu"]
-            if self.screened is None:
-                self.screened = self.screened_full.createSubMatrix(is_mu, is_mu)
-            else:
-                self.screened_full.createSubMatrix(is_mu, is_mu, submat=self.screened)
+            self.screened_full.createSubMatrix(self.index_sets["mu"], self.index_sets["mu"], submat=self.screened)
 
     def configure(self, pc: PETSc.PC, prefix: str, user_set) -> None:
         """Define the splits on ``pc`` (type fieldsplit) and the Schur sum on the mu split

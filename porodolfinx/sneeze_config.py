@@ -30,8 +30,9 @@ class MaterialSection:
     so that the matrix fields are defined everywhere, 0.99);
     tissue_density: 1100 kg/m^3 (ASSUMED, cells slightly denser than water);
     water_density 1000 kg/m^3, water_viscosity 1e-3 Pa s (water at 20 C);
-    permeability: of the tissue, m^2 (ASSUMED 1e-10, canals of tens of um; 1e-12, the tight
-    tissue with which the pump inflates the sponge, see docs/sneeze_parameters.md);
+    permeability: of the tissue, m^2 (ASSUMED 1.5e-12, pores of a few um: the tight tissue, with
+    which the pump inflates the sponge against the constricted osculum; at 1e-11 and above the
+    ring's squeeze wins; see docs/sneeze_parameters.md);
     canal_permeability_ratio: of the incurrent canals to the tissue's (ASSUMED 100);
     bath_stiffness: modulus of the bath's trace solid relative to the tissue (0.01);
     viscous_water: the water's own viscous stress 2 water_viscosity g eps(u_f) (the paper's model
@@ -45,7 +46,7 @@ class MaterialSection:
     tissue_density: float = 1100.0
     water_density: float = 1000.0
     water_viscosity: float = 1e-3
-    permeability: float = 1e-10
+    permeability: float = 1.5e-12
     canal_permeability_ratio: float = 100.0
     bath_stiffness: float = 0.01
     viscous_water: bool = True

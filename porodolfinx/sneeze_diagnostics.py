@@ -22,6 +22,7 @@ import dataclasses
 import numpy as np
 import ufl
 from dolfinx import fem
+from mpi4py import MPI
 
 from .diagnostics import Column, StateValue, StepIntegral, integral
 from .forms import Fields, measure
@@ -73,6 +74,7 @@ class SneezeDiagnostics:
         self.seepage = fem.form(-g * ufl.dot(state.u_f - state.u_s, ufl.grad(self.body_h)) * dx)
         self.enclosed_h = fem.Function(Q)
         self.enclosed_expression = fem.Expression(enclosed(X), Q.element.interpolation_points())
+        self._enclosed_state = None  # the state enclosed_h was interpolated at
         # through the sponge's surface (tissue outside, the bath's trace solid spanning the
         # osculum inside the atrium's footprint): moving with it, as the body shortens
         crossing = -g * ufl.dot(state.u_f - state.u_s, ufl.grad(self.enclosed_h))
@@ -93,14 +95,22 @@ class SneezeDiagnostics:
         self.body_h.interpolate(self.body_expression)
         return stepper.integral(self.seepage)
 
+    def _interpolate_enclosed(self, stepper) -> None:
+        """The sponge's indicator at the current state, interpolated once per state (the dermal
+        and the osculum rate both read it)."""
+        changed = self._enclosed_state is None or not np.array_equal(self._enclosed_state, stepper.w.x.array)
+        if stepper.comm.allreduce(changed, op=MPI.LOR):  # the same decision on every rank
+            self.enclosed_h.interpolate(self.enclosed_expression)
+            self._enclosed_state = stepper.w.x.array.copy()
+
     def dermal_rate(self, stepper) -> float:
         """Water leaving the sponge through its dermis per unit time (nondimensional)."""
-        self.enclosed_h.interpolate(self.enclosed_expression)
+        self._interpolate_enclosed(stepper)
         return stepper.integral(self.dermal)
 
     def osculum_rate(self, stepper) -> float:
         """Water leaving the sponge through the osculum's opening per unit time (nondimensional)."""
-        self.enclosed_h.interpolate(self.enclosed_expression)
+        self._interpolate_enclosed(stepper)
         return stepper.integral(self.osculum_opening)
 
     def state_values(self) -> list[StateValue]:

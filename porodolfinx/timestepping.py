@@ -175,7 +175,7 @@ class TimeStepper:
         self.block = None
         if cfg.solver.linear_solver == "block":
             self.block = BlockPreconditioner(self)
-            self.block.create_matrices(self.A, self._assemble_matrix)
+            self.block.create_matrices(self.A)
         self.ksp = PETSc.KSP().create(self.comm)
         prefix = cfg.solver.prefix + "newton_"
         self.ksp.setOptionsPrefix(prefix)

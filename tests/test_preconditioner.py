@@ -221,8 +221,8 @@ def test_failed_inner_solve_is_reported(inner, expected):
 
 def test_sneeze_with_block_solver_matches_mumps(tmp_path_factory):
     """The coarse 2D sneeze (open top, no-slip walls, blended material, the ostia's valves and the
-    ring; as ``sneeze --dim 3`` runs it: without the water's viscosity, which the block solver
-    refuses, the pump and the osculum's plug, with which its Krylov solve stalls: 300 iterations
+    ring; as ``sneeze --dim 3`` runs it: at k = 1e-10 m^2, without the water's viscosity, which
+    the block solver refuses, the pump and the osculum's plug, with which its Krylov solve stalls: 300 iterations
     at 4.9e-5 in the pump's first step, at 9.4e-4 as the plug closes) over its first 120 s, with a
     fresh Jacobian each iteration as there: the block solver reproduces the MUMPS run's volumes to
     1e-7 of their size (both Newtons stop at 1e-11; measured 5.1e-9 on 2 ranks). With the kept
@@ -232,7 +232,7 @@ def test_sneeze_with_block_solver_matches_mumps(tmp_path_factory):
     from porodolfinx.sneeze_config import SneezeConfig
 
     base = SneezeConfig().replace(mesh=dict(size_factor=3.0), time=dict(dt=20.0, t_end=120.0),
-                                  output=dict(interval=60.0), material=dict(viscous_water=False),
+                                  output=dict(interval=60.0), material=dict(viscous_water=False, permeability=1e-10),
                                   pump=dict(enabled=False), protocol=dict(rest_s=0.0, osculum_closure=0.0))
     runs = {}
     for solver in ("block", "mumps"):

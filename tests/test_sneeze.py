@@ -15,8 +15,9 @@ from conftest import REPO
 # one cycle, its phases shortened (the wall's front at 8 um/s crosses the 2.1 mm tract in 265 s)
 ONE_CYCLE = dict(cycles=1, rest_s=40.0, osculum_contraction_s=40.0, inflation_s=100.0, canal_contraction_s=320.0,
                  recovery_s=160.0, wall_wave_speed=8.0)
-# the tight tissue (k = 1e-12 m^2: the pump holds 4 Pa against the closed osculum, 0.04 Pa at the
-# default 1e-10, where the default mesh's Newton gets through the osculum's reopening)
+# the tight tissue (k = 1e-12 m^2: the pump holds 4 Pa against the closed osculum; the default
+# 1.5e-12 inflates this coarse sponge by 0.5 % only, and 1e-12 on the default mesh does not get
+# through the osculum's reopening)
 COARSE = SneezeConfig().replace(mesh=dict(size_factor=3.0), time=dict(dt=20.0), output=dict(interval=20.0),
                                 protocol=ONE_CYCLE, pump=dict(enabled=False), material=dict(permeability=1e-12))
 REFERENCE = REPO / "tests" / "data" / "sneeze_coarse.npz"  # regenerate: /usr/bin/python3 tests/data/regenerate.py
@@ -99,7 +100,7 @@ def test_pump_drives_a_resting_flow_and_inflates_against_the_closed_osculum(pump
     its volume), where without the pump the ring's pull on the lips shrinks it by 0.372 mm^2; no
     fibre tension is negative. Bugs it catches: the constricted osculum without its plug
     (``osculum_closure`` = 0: the pumped water leaves, -0.416 mm^2), the tissue's resistance 100
-    times lower (the default k = 1e-10 m^2: the pump's stall pressure 0.04 Pa, -0.389 mm^2), the
+    times lower (k = 1e-10 m^2: the pump's stall pressure 0.04 Pa, -0.389 mm^2), the
     pump pushing outwards (the resting flux negative), and in the solver a kept
     Jacobian's update kept although it raised the residual (Newton then diverges as the plug
     closes on the pumped flow)."""
