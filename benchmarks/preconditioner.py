@@ -6,12 +6,15 @@ driven by the muscle patch (S0 = 0.3 elastic moduli along x, width 0.25, decayin
 one time unit), from rest, two implicit-midpoint steps with full Newton (stopped at
 residual 1e-8), every Krylov solve to relative tolerance 1e-8. The ``dt_long`` sweep takes dt
 from 1e-2 to 1e4 (the sneeze's quasi-static regime) with both time schemes (``scheme`` in the
-record), the patch decaying over max(1, 2 dt). Times
+record), the patch decaying over max(1, 2 dt); the ``dt_walls`` sweep does the same in the
+unit box with fixed walls (the solid anchored, no flow through them: ``porodolfinx run``'s
+column with every face "fixed"), where no common translation of the phases is left to inertia
+alone (the sneeze's bath has walls). Times
 are in units of the elastic wave time L sqrt(rho/alpha) = 1. Every case runs in its own
 process (``mpirun -n RANKS``), so that the peak resident memory is that case's own.
 
     /usr/bin/python3 benchmarks/preconditioner.py [--quick] [--output FILE.json]
-        [--repeat N] [--sweeps h dt K g0] [--solvers block mumps] [--levels ...]
+        [--repeat N] [--sweeps h dt K g0 dt_long dt_walls] [--solvers block mumps] [--levels ...]
 
 writes a list of records (one per case) to FILE.json and a summary table next to it
 (FILE.md). The full study takes about 45 minutes on 2 cores; --quick (small 2D and 3D
@@ -36,6 +39,11 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))  # runs from a checkout with the system interpreter
 BASE = dict(dt=1e-2, K=1.0, g0=0.5)
+# dt_long: the periodic box from dt = 1e-2 to 1e4 elastic times (the sneeze's steps are 1e3-1e4);
+# dt_walls: the same in the box with fixed walls (u_s = 0, u_f . n = 0), as the sneeze's bath has.
+# The periodic box's common translation of water and solid is resisted by inertia alone (its
+# weight falls as 1/dt); at dt = 1e4 one AMG cycle leaves 87 % of its error
+QUASI_STATIC_SWEEPS = ("dt_long", "dt_walls")
 MUSCLE = {"kind": "patch", "S0": 0.3, "W": 0.25, "T": 1.0}
 
 
@@ -54,11 +62,15 @@ def case_config(spec: dict, fem: dict | None = None):
     dt, steps = spec["dt"], spec["steps"]
     # the quasi-static sweep: the contraction lasts over the steps (T >= 2 dt), so that every
     # step has work to do
-    muscle = dict(MUSCLE, T=max(MUSCLE["T"], 2 * dt)) if spec["sweep"] == "dt_long" else MUSCLE
+    muscle = dict(MUSCLE, T=max(MUSCLE["T"], 2 * dt)) if spec["sweep"] in QUASI_STATIC_SWEEPS else MUSCLE
+    walls = spec["sweep"] == "dt_walls"
     return config_from_dict({
         "model": {"kind": "doubly_incompressible", "K": spec["K"], "g0": spec["g0"]},
         "muscle": muscle,
-        "domain": {"dim": spec["dim"], "L": 0.5, "cells": spec["level"], "cross_cells": spec["level"], "width": 1.0},
+        # the walled box: the unit box [0, 1]^d (the periodic one is [-0.5, 0.5) x [0, 1)^(d-1))
+        "domain": {"dim": spec["dim"], "L": 1.0 if walls else 0.5, "cells": spec["level"],
+                   "cross_cells": spec["level"], "width": 1.0, "periodic": not walls},
+        **({"boundary": {"left": "fixed", "right": "fixed", "sides": "fixed"}} if walls else {}),
         "time": {"t_end": steps * dt, "dt": dt, "scheme": spec.get("scheme", "midpoint")},
         "output": {"interval": steps * dt},
         "solver": {"linear_solver": spec["solver"], "atol": 1e-8, "rtol": 1e-10, "max_iterations": 12,
@@ -72,6 +84,7 @@ def run_case(spec: dict) -> dict:
     from mpi4py import MPI
     from petsc4py import PETSc
 
+    from porodolfinx.column import ColumnBox
     from porodolfinx.driver import Driver
     from porodolfinx.interval import PeriodicBox
 
@@ -82,7 +95,8 @@ def run_case(spec: dict) -> dict:
     PETSc.Options().setValue(cfg.solver.prefix + "newton_ksp_atol", 0.0)
     for key, value in spec.get("petsc_options", {}).items():  # more options of the Newton solver
         PETSc.Options().setValue(cfg.solver.prefix + "newton_" + key, value)
-    result = Driver(PeriodicBox(cfg), comm, progress=False).run()
+    scenario = ColumnBox(cfg) if spec["sweep"] == "dt_walls" else PeriodicBox(cfg)
+    result = Driver(scenario, comm, progress=False).run()
     stepper = result.stepper
     newton = result.newton_iterations
     failure = "" if result.completed else result.message
@@ -151,10 +165,10 @@ def study(quick: bool) -> list[dict]:
                     spec[name] = value
                     cases.append(spec)
     # the quasi-static regime of the sneeze (its steps are 10^3-10^4 elastic times), both schemes
-    for dim, scheme in itertools.product((2, 3), ("midpoint", "bdf2")):
+    for sweep, dim, scheme in itertools.product(QUASI_STATIC_SWEEPS, (2, 3), ("midpoint", "bdf2")):
         for dt in ([1e-2, 1e2, 1e4] if quick else [1e-2, 1e-1, 1.0, 10.0, 1e2, 1e3, 1e4]):
             cases.append(dict(BASE, dim=dim, level=sweep_level[dim], solver="block", ranks=2, steps=steps,
-                              sweep="dt_long", scheme=scheme, dt=dt))
+                              sweep=sweep, scheme=scheme, dt=dt))
     return cases
 
 
@@ -204,11 +218,12 @@ def summary(records: list[dict], machine: str, command: str) -> str:
                 its = [r["krylov_its_mean"] for r in sweep]
                 lines.append(f"- {dim}D {name} sweep: Krylov mean {min(its):.1f} to {max(its):.1f}, spread "
                              f"{max(its) / min(its):.2f}x (target <= 2x)")
-        for scheme in ("midpoint", "bdf2"):
-            sweep = [r for r in block if r["dim"] == dim and r["sweep"] == "dt_long" and r.get("scheme") == scheme]
+        for (name, box), scheme in itertools.product((("dt_long", "periodic box"), ("dt_walls", "walled box")),
+                                                     ("midpoint", "bdf2")):
+            sweep = [r for r in block if r["dim"] == dim and r["sweep"] == name and r.get("scheme") == scheme]
             if sweep:
                 its = [r["krylov_its_mean"] for r in sweep]
-                lines.append(f"- {dim}D dt sweep {sweep[0]['dt']:g} to {sweep[-1]['dt']:g} ({scheme}): Krylov mean "
+                lines.append(f"- {dim}D dt sweep {sweep[0]['dt']:g} to {sweep[-1]['dt']:g} ({box}, {scheme}): Krylov mean "
                              + ", ".join(f"{i:.1f}" for i in its) + f"; spread {max(its) / min(its):.2f}x "
                              "(target: mean <= 30, spread <= 2x)")
     for dim in (2, 3):
@@ -269,8 +284,10 @@ def main():
     parser.add_argument("--repeat", type=int, default=1,
                         help="runs per case; the record is the one with the least linear time, and the times of "
                              "all runs are kept (this VM's timings vary by up to 30%% between runs)")
-    parser.add_argument("--sweeps", nargs="+", choices=("h", "dt", "K", "g0", "dt_long"), default=["h", "dt", "K", "g0"],
-                        help="dt_long: dt from 1e-2 to 1e4 (the quasi-static regime) with both time schemes")
+    parser.add_argument("--sweeps", nargs="+", choices=("h", "dt", "K", "g0") + QUASI_STATIC_SWEEPS,
+                        default=["h", "dt", "K", "g0"],
+                        help="dt_long, dt_walls: dt from 1e-2 to 1e4 (the quasi-static regime) with both time "
+                             "schemes, in the periodic box and in the box with fixed walls")
     parser.add_argument("--solvers", nargs="+", choices=("block", "mumps"), default=["block", "mumps"])
     parser.add_argument("--levels", nargs="+", type=int, help="only the cases on these mesh levels")
     args = parser.parse_args()
