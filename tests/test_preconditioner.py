@@ -54,6 +54,41 @@ def test_block_matches_mumps_with_bounded_iterations(dim, levels):
         assert direct.linear_iterations == [1] * len(direct.linear_iterations)
 
 
+def walled_box_config(dt: float, scheme: str):
+    """The unit cube with fixed walls (the solid anchored, no flow through them), 4 cells a side,
+    the muscle patch decaying over max(1, 2 dt): benchmarks/preconditioner.py's dt_walls case."""
+    return config_from_dict({
+        "model": {"kind": "doubly_incompressible", "K": 1.0, "g0": 0.5},
+        "muscle": {"kind": "patch", "S0": 0.3, "W": 0.25, "T": max(1.0, 2 * dt)},
+        "domain": {"dim": 3, "L": 1.0, "cells": 4, "cross_cells": 4, "width": 1.0, "periodic": False},
+        "boundary": {"left": "fixed", "right": "fixed", "sides": "fixed"},
+        "time": {"t_end": 2 * dt, "dt": dt, "scheme": scheme}, "output": {"interval": 2 * dt},
+        "solver": {"linear_solver": "block", "atol": 1e-8, "rtol": 1e-10, "max_iterations": 12}}, Config)
+
+
+@pytest.mark.parametrize("scheme", ["midpoint", "bdf2"])
+def test_krylov_counts_do_not_grow_with_dt_in_a_walled_box(scheme):
+    """Quasi-static steps (dt = 1e4 elastic times, the sneeze's regime) take no more Krylov
+    iterations per Newton iteration than dynamic ones (dt = 1e-2) in a box with walls, as the
+    sneeze's bath has: measured 9.8 against 10.0 (midpoint) and 11.3 against 9.8 (BDF2) serial,
+    9.3 against 10.0 and 11.1 against 10.0 on 2 ranks (every solve to 1e-8 with no absolute
+    floor: 12.3 against 14.8 and 19.0 against 14.5, benchmarks/results/preconditioner_walls.md).
+    Bug it catches: the velocity block of P without the labels' linearised update (its elastic
+    stiffness theta^2/c C, which dominates at large dt): 300 iterations at dt = 1e4, measured.
+    (That update 10 times too small gives 15.0 against 9.8 with BDF2, just caught, and passes with
+    the midpoint rule.)"""
+    from porodolfinx.column import ColumnBox
+    from porodolfinx.driver import Driver
+
+    means = {}
+    for dt in (1e-2, 1e4):
+        result = Driver(ColumnBox(walled_box_config(dt, scheme)), COMM, progress=False).run()
+        assert result.completed, result.message
+        its = result.stepper.linear_iterations
+        means[dt] = sum(its) / len(its)
+    assert means[1e4] <= 1.5 * means[1e-2] and max(means.values()) <= KRYLOV_BOUND[3], means
+
+
 def test_block_matches_mumps_compressible_matrix():
     block = advance(box_config("compressible_matrix", 2, 8, "block"))
     direct = advance(box_config("compressible_matrix", 2, 8, "mumps"))
