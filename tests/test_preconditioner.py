@@ -2,9 +2,12 @@
 Krylov counts on two mesh levels, convergence failures reported with the KSP reason, and
 manufactured-solution orders in h and dt (serial and under mpirun -n 2)."""
 
+import os
+import sys
+
 import numpy as np
 import pytest
-from helpers import observed_orders
+from helpers import REPO, observed_orders
 from mpi4py import MPI
 from petsc4py import PETSc
 
@@ -54,16 +57,12 @@ def test_block_matches_mumps_with_bounded_iterations(dim, levels):
         assert direct.linear_iterations == [1] * len(direct.linear_iterations)
 
 
-def walled_box_config(dt: float, scheme: str):
-    """The unit cube with fixed walls (the solid anchored, no flow through them), 4 cells a side,
-    the muscle patch decaying over max(1, 2 dt): benchmarks/preconditioner.py's dt_walls case."""
-    return config_from_dict({
-        "model": {"kind": "doubly_incompressible", "K": 1.0, "g0": 0.5},
-        "muscle": {"kind": "patch", "S0": 0.3, "W": 0.25, "T": max(1.0, 2 * dt)},
-        "domain": {"dim": 3, "L": 1.0, "cells": 4, "cross_cells": 4, "width": 1.0, "periodic": False},
-        "boundary": {"left": "fixed", "right": "fixed", "sides": "fixed"},
-        "time": {"t_end": 2 * dt, "dt": dt, "scheme": scheme}, "output": {"interval": 2 * dt},
-        "solver": {"linear_solver": "block", "atol": 1e-8, "rtol": 1e-10, "max_iterations": 12}}, Config)
+def walled_box_benchmark():
+    """benchmarks/preconditioner.py, whose dt_walls cases the walled-box test runs."""
+    sys.path.insert(0, os.path.join(REPO, "benchmarks"))
+    import preconditioner
+
+    return preconditioner
 
 
 @pytest.mark.parametrize("scheme", ["midpoint", "bdf2"])
@@ -80,9 +79,13 @@ def test_krylov_counts_do_not_grow_with_dt_in_a_walled_box(scheme):
     from porodolfinx.column import ColumnBox
     from porodolfinx.driver import Driver
 
+    benchmark = walled_box_benchmark()
     means = {}
     for dt in (1e-2, 1e4):
-        result = Driver(ColumnBox(walled_box_config(dt, scheme)), COMM, progress=False).run()
+        # the benchmark's own case (the unit cube, 4 cells, fixed walls); not through its run_case, so
+        # the Krylov solves keep their default floor at 1 % of the Newton tolerance
+        spec = dict(benchmark.BASE, dim=3, level=4, solver="block", steps=2, sweep="dt_walls", scheme=scheme, dt=dt)
+        result = Driver(ColumnBox(benchmark.case_config(spec)), COMM, progress=False).run()
         assert result.completed, result.message
         its = result.stepper.linear_iterations
         means[dt] = sum(its) / len(its)
@@ -257,8 +260,8 @@ def test_failed_inner_solve_is_reported(inner, expected):
 def test_sneeze_with_block_solver_matches_mumps(tmp_path_factory):
     """The coarse 2D sneeze (open top, no-slip walls, blended material, the ostia's valves and the
     ring; as ``sneeze --dim 3`` runs it: at k = 1e-10 m^2, without the water's viscosity, which
-    the block solver refuses, the pump and the osculum's plug, with which its Krylov solve stalls: 300 iterations
-    at 4.9e-5 in the pump's first step, at 9.4e-4 as the plug closes) over its first 120 s, with a
+    the block solver refuses, the pump and the osculum's plug, with which its Krylov solve
+    stalls: 300 iterations at 4.9e-5 in the pump's first step, at 9.4e-4 as the plug closes) over its first 120 s, with a
     fresh Jacobian each iteration as there: the block solver reproduces the MUMPS run's volumes to
     1e-7 of their size (both Newtons stop at 1e-11; measured 5.1e-9 on 2 ranks). With the kept
     Jacobian the first step took 20 Newton iterations at the block solver's floor, and one CI
