@@ -9,12 +9,13 @@ from 1e-2 to 1e4 (the sneeze's quasi-static regime) with both time schemes (``sc
 record), the patch decaying over max(1, 2 dt); the ``dt_walls`` sweep does the same in the
 unit box with fixed walls (the solid anchored, no flow through them: ``porodolfinx run``'s
 column with every face "fixed"), where no common translation of the phases is left to inertia
-alone (the sneeze's bath has walls). Times
+alone (the sneeze's bath has walls); the ``viscosity`` sweep gives the water a viscosity mu_f
+(0 to 1) in that box, BDF2 at dt = 1e-2 and 1e4. Times
 are in units of the elastic wave time L sqrt(rho/alpha) = 1. Every case runs in its own
 process (``mpirun -n RANKS``), so that the peak resident memory is that case's own.
 
     /usr/bin/python3 benchmarks/preconditioner.py [--quick] [--output FILE.json]
-        [--repeat N] [--sweeps h dt K g0 dt_long dt_walls] [--solvers block mumps] [--levels ...]
+        [--repeat N] [--sweeps h dt K g0 dt_long dt_walls viscosity] [--solvers block mumps] [--levels ...]
 
 writes a list of records (one per case) to FILE.json and a summary table next to it
 (FILE.md). The full study takes about 45 minutes on 2 cores; --quick (small 2D and 3D
@@ -44,6 +45,10 @@ BASE = dict(dt=1e-2, K=1.0, g0=0.5)
 # The periodic box's common translation of water and solid is resisted by inertia alone (its
 # weight falls as 1/dt); at dt = 1e4 one AMG cycle leaves 87 % of its error
 QUASI_STATIC_SWEEPS = ("dt_long", "dt_walls")
+# the water's viscosity mu_f in the walled box (BDF2, dt = 1e-2 and 1e4): at large dt the free
+# water is Stokes flow, whose Schur part is the viscous one of the multiplier's approximation
+VISCOSITY_SWEEP = "viscosity"
+WALLED_SWEEPS = ("dt_walls", VISCOSITY_SWEEP)
 MUSCLE = {"kind": "patch", "S0": 0.3, "W": 0.25, "T": 1.0}
 
 
@@ -62,10 +67,12 @@ def case_config(spec: dict, fem: dict | None = None):
     dt, steps = spec["dt"], spec["steps"]
     # the quasi-static sweep: the contraction lasts over the steps (T >= 2 dt), so that every
     # step has work to do
-    muscle = dict(MUSCLE, T=max(MUSCLE["T"], 2 * dt)) if spec["sweep"] in QUASI_STATIC_SWEEPS else MUSCLE
-    walls = spec["sweep"] == "dt_walls"
+    quasi_static = spec["sweep"] in QUASI_STATIC_SWEEPS + (VISCOSITY_SWEEP,)
+    muscle = dict(MUSCLE, T=max(MUSCLE["T"], 2 * dt)) if quasi_static else MUSCLE
+    walls = spec["sweep"] in WALLED_SWEEPS
     return config_from_dict({
-        "model": {"kind": "doubly_incompressible", "K": spec["K"], "g0": spec["g0"]},
+        "model": {"kind": "doubly_incompressible", "K": spec["K"], "g0": spec["g0"],
+                  "viscosity": spec.get("viscosity", 0.0)},
         "muscle": muscle,
         # the walled box: the unit box [0, 1]^d (the periodic one is [-0.5, 0.5) x [0, 1)^(d-1))
         "domain": {"dim": spec["dim"], "L": 1.0 if walls else 0.5, "cells": spec["level"],
@@ -95,7 +102,7 @@ def run_case(spec: dict) -> dict:
     PETSc.Options().setValue(cfg.solver.prefix + "newton_ksp_atol", 0.0)
     for key, value in spec.get("petsc_options", {}).items():  # more options of the Newton solver
         PETSc.Options().setValue(cfg.solver.prefix + "newton_" + key, value)
-    scenario = ColumnBox(cfg) if spec["sweep"] == "dt_walls" else PeriodicBox(cfg)
+    scenario = ColumnBox(cfg) if spec["sweep"] in WALLED_SWEEPS else PeriodicBox(cfg)
     result = Driver(scenario, comm, progress=False).run()
     stepper = result.stepper
     newton = result.newton_iterations
@@ -169,7 +176,17 @@ def study(quick: bool) -> list[dict]:
         for dt in ([1e-2, 1e2, 1e4] if quick else [1e-2, 1e-1, 1.0, 10.0, 1e2, 1e3, 1e4]):
             cases.append(dict(BASE, dim=dim, level=sweep_level[dim], solver="block", ranks=2, steps=steps,
                               sweep=sweep, scheme=scheme, dt=dt))
+    for dim, dt, viscosity in itertools.product((2, 3), (1e-2, 1e4), (0.0, 0.01, 0.1, 1.0)):
+        cases.append(dict(BASE, dim=dim, level=sweep_level[dim], solver="block", ranks=2, steps=steps,
+                          sweep=VISCOSITY_SWEEP, scheme="bdf2", dt=dt, viscosity=viscosity))
     return cases
+
+
+def solver_note(record: dict) -> str:
+    """" (scheme, mu_f value)" of a quasi-static or viscous case, else ""."""
+    notes = ([record["scheme"]] if "scheme" in record else []) + (
+        [f"mu_f {record['viscosity']:g}"] if "viscosity" in record else [])
+    return f" ({', '.join(notes)})" if notes else ""
 
 
 def _growth(values):
@@ -191,7 +208,7 @@ def summary(records: list[dict], machine: str, command: str) -> str:
         runs = (" " + ", ".join(f"{t:.2f}" for t in r.get("linear_s_per_step_runs", [])) + " |"
                 if any("runs" in r for r in records) else "")
         lines.append(f"| {r['dim']} | {r['level']} | {r.get('unknowns', '')} | {r['dt']:g} | {r['K']:g} | {r['g0']:g} "
-                     f"| {r['solver']}{' (' + r['scheme'] + ')' if 'scheme' in r else ''} | {r['ranks']} | {r.get('newton_steps', '')} | {r.get('krylov_its_mean', 0):.1f} "
+                     f"| {r['solver']}{solver_note(r)} | {r['ranks']} | {r.get('newton_steps', '')} | {r.get('krylov_its_mean', 0):.1f} "
                      f"| {r.get('krylov_its_max', '')} | {r.get('setup_s', 0):.1f} | {r.get('solve_s_per_step', 0):.2f} "
                      f"| {r.get('linear_s_per_step', 0):.2f} | {r.get('assembly_s_per_step', 0):.2f} "
                      f"| {r.get('peak_rss_mb', 0):.0f} | {r.get('failure', '')[:80]} |" + runs)
@@ -253,10 +270,16 @@ def summary(records: list[dict], machine: str, command: str) -> str:
                                  f"{one[n]['linear_s_per_step'] / two[n]['linear_s_per_step']:.2f}, whole step "
                                  f"{one[n]['solve_s_per_step'] / two[n]['solve_s_per_step']:.2f} (target >= 1.7 "
                                  "at >= 100k unknowns)")
+        for dt in (1e-2, 1e4):
+            sweep = [r for r in block if r["dim"] == dim and r["sweep"] == VISCOSITY_SWEEP and r["dt"] == dt]
+            if sweep:
+                lines.append(f"- {dim}D walled box, BDF2, dt {dt:g}, the water's viscosity mu_f "
+                             + ", ".join(f"{r['viscosity']:g}" for r in sweep) + ": Krylov mean "
+                             + ", ".join(f"{r['krylov_its_mean']:.1f}" for r in sweep))
     failed = [r for r in records if r.get("failure")]
     if failed:
         lines += ["", "Runs that did not finish:", ""]
-        lines += [f"- {r['dim']}D level {r['level']} {r['solver']}{' (' + r['scheme'] + ')' if 'scheme' in r else ''} "
+        lines += [f"- {r['dim']}D level {r['level']} {r['solver']}{solver_note(r)} "
                   f"on {r['ranks']} ranks, dt {r['dt']:g}: {r['failure']}" for r in failed]
     return "\n".join(lines) + "\n"
 
@@ -284,10 +307,11 @@ def main():
     parser.add_argument("--repeat", type=int, default=1,
                         help="runs per case; the record is the one with the least linear time, and the times of "
                              "all runs are kept (this VM's timings vary by up to 30%% between runs)")
-    parser.add_argument("--sweeps", nargs="+", choices=("h", "dt", "K", "g0") + QUASI_STATIC_SWEEPS,
+    parser.add_argument("--sweeps", nargs="+", choices=("h", "dt", "K", "g0") + QUASI_STATIC_SWEEPS + (VISCOSITY_SWEEP,),
                         default=["h", "dt", "K", "g0"],
                         help="dt_long, dt_walls: dt from 1e-2 to 1e4 (the quasi-static regime) with both time "
-                             "schemes, in the periodic box and in the box with fixed walls")
+                             "schemes, in the periodic box and in the box with fixed walls; viscosity: the "
+                             "water's viscosity in the walled box")
     parser.add_argument("--solvers", nargs="+", choices=("block", "mumps"), default=["block", "mumps"])
     parser.add_argument("--levels", nargs="+", type=int, help="only the cases on these mesh levels")
     args = parser.parse_args()

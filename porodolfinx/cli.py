@@ -118,10 +118,11 @@ def _cmd_run(args) -> int:
 # here, slower; benchmarks/results/sneeze_3d.md)
 DEFAULT_3D = {"sponge": {"mirror": True, "body_layer": 0.1, "body_grading": 1.0, "fibre_grading": 0.5,
                          "h_bath": 1.0, "h_surface": 0.15},
-              # the block preconditioner does not converge yet with the water's viscosity (its Schur
-              # part has no viscous term: 300 iterations at 6.9e-8), the pump (at 4.9e-5 in the 2D
-              # sneeze's first step) or the osculum's plug (at 9.4e-4 as it closes)
-              # without the pump the tight tissue (which lets the pump inflate the 2D sponge) only
+              # the 3D numbers (README, benchmarks/results/sneeze_3d.md) were measured without the
+              # water's viscosity, the pump and the osculum's plug. The block solver runs them now (the
+              # Schur part's viscous term), but on the coarse 3D sponge the plug's closing step then
+              # needs 2-3 substeps and the steps 100-300 Krylov iterations per Newton iteration.
+              # Without the pump the tight tissue (which lets the pump inflate the 2D sponge) only
               # slows the drainage: the 3D run keeps the permeability it was measured at
               "material": {"viscous_water": False, "permeability": 1e-10}, "pump": {"enabled": False},
               "protocol": {"front_width": 0.5, "osculum_closure": 0.0},

@@ -102,6 +102,11 @@ class StepIntegrals:
         return out, new_ends
 
     @staticmethod
+    def summed(increments: dict, part: dict) -> dict:
+        """The increments of steps taken as one: ``increments`` plus the next step's ``part``."""
+        return {name: increments.get(name, 0.0) + value for name, value in part.items()}
+
+    @staticmethod
     def merged(ends: dict, increments: dict) -> dict:
         """The carry after steps taken as one (step doubling's two halves): a "bdf2" item's
         previous increment is then the sum of the halves, the step the history spans."""

@@ -15,15 +15,19 @@ preconditioning matrix P assembled from its own forms:
   solved by algebraic multigrid;
 * mu (doubly incompressible): the Schur complement of the constraint
   div(g u_f + (1-g) u_s) = 0 (`eq_incompress_constraint`). With the local velocity block
-  A = [[rho_f g c + theta K, -theta K], [-theta K, rho_s c + theta K + e k^2]],
-  e = (theta^2/c) M_L (M_L the longitudinal modulus; midpoint: dt/4) and b = (g, 1-g), its
-  symbol S(k) = k^2 b.A^-1.b is a ratio of quadratics in k^2, whose partial fractions give
+  A = [[rho_f g c + theta K + v k^2, -theta K], [-theta K, rho_s c + theta K + e k^2]],
+  e = (theta^2/c) M_L (M_L the longitudinal modulus; midpoint: dt/4), v = 2 theta mu_f g
+  (the water's viscosity, ``[model] viscosity``) and b = (g, 1-g), its symbol
+  S(k) = k^2 b.A^-1.b is a ratio of quadratics in k^2, whose partial fractions give
 
-      S^-1 = (c0 L)^-1 + (n0/B M + gamma/B L)^-1,
+      S^-1 = (c0 L)^-1 + (n0/B M + n1/B L)^-1 + w M^-1,
 
-  c0 = b.A0^-1.b (A0: A without elasticity; the paper's elliptic equation for mu), L the
-  Laplacian and M the mass matrix: a Poisson part plus a screened-Poisson correction of
-  Cahouet-Chabard type (B, gamma, n0 below). Each part is one AMG cycle;
+  c0 = b.A0^-1.b (A0: A at k = 0; the paper's elliptic equation for mu), L the Laplacian
+  and M the mass matrix: a Poisson part, a screened-Poisson correction, and with viscosity
+  the Cahouet-Chabard part w M^-1 (w = v e / n1; in free water w = v, the Stokes
+  pressure's mass matrix) applied with the lumped mass. The Poisson and screened parts are
+  one AMG cycle each. Without the viscous part the sneeze's bath (Stokes flow at its steps
+  of thousands of elastic times) stalled the Krylov solve;
 * compressible matrix: the projected pressure p is algebraic (a mass block), split after
   the labels and before the velocities. The velocity block does not carry the
   pore-pressure stiffness (dt^2 beta / h^2 relative to the inertia), so the counts of
@@ -45,6 +49,7 @@ with one AMG cycle per block 18-23 (benchmarks/preconditioner.md).
 
 from __future__ import annotations
 
+import dolfinx_mpc
 import numpy as np
 import scipy.sparse
 import ufl
@@ -56,7 +61,7 @@ from .forms import Fields
 SPLITS_DOUBLY = ("labels", "velocity", "mu")
 SPLITS_COMPRESSIBLE = ("labels", "p", "velocity")
 FIELDS_OF_SPLIT = {"labels": (0, 1), "velocity": (2, 3), "mu": (4,), "p": (4,)}
-SCREENING_FLOOR = 1e-8  # 1 - c_inf/c0 >= this (at c_inf = c0 the screened part vanishes)
+SCREENING_FLOOR = 1e-8  # B >= this times d1 (1 - c_inf/c0 without viscosity; at 0 the screened part vanishes)
 
 
 def block_options(newton_atol: float, dim: int, rtol: float = 1e-8) -> dict[str, str]:
@@ -136,11 +141,13 @@ def _check_inner(ksp: PETSc.KSP, owner) -> None:
 
 
 class SchurSum:
-    """PCPYTHON context: y = -(P1^-1 + P2^-1) x, the Poisson and screened-Poisson parts of
-    the multiplier's Schur complement (negative definite: the minus sign)."""
+    """PCPYTHON context: y = -(P1^-1 + P2^-1 + D) x, the Poisson and screened-Poisson parts of
+    the multiplier's Schur complement and, with the water's viscosity, its viscous part D, a
+    diagonal (negative definite: the minus sign)."""
 
-    def __init__(self, screened: PETSc.Mat, prefix: str, owner):
+    def __init__(self, screened: PETSc.Mat, prefix: str, owner, viscous: PETSc.Vec | None = None):
         self.screened = screened
+        self.viscous = viscous  # the weighted inverse lumped mass, refreshed by the owner's assemble()
         self.owner = owner  # the BlockPreconditioner, told of a failed inner solve
         self.ksps = [_configured_ksp(prefix + name + "_", screened.getComm()) for name in ("laplace", "screened")]
         self.work = screened.createVecLeft()
@@ -158,6 +165,9 @@ class SchurSum:
         for ksp in self.ksps:
             _check_inner(ksp, self.owner)
         y.axpy(1.0, self.work)
+        if self.viscous is not None:
+            self.work.pointwiseMult(self.viscous, x)
+            y.axpy(1.0, self.work)
         y.scale(-1.0)
 
 
@@ -238,6 +248,10 @@ class BlockPreconditioner:
         schur = self._schur_coefficients(model, mid) if self.doubly else None
         self.P_form = fem.form(self._preconditioner_form(model, stepper.jacobian, mid, schur))
         self.screened_form = fem.form(self._screened_form(model, stepper.w.function_space, schur)) if self.doubly else None
+        self.viscous_form = None  # the lumped mass weighted by 1/w of the Schur's viscous part
+        if self.doubly and schur[3] is not None:
+            q = ufl.TestFunctions(stepper.w.function_space)[4]
+            self.viscous_form = fem.form(schur[3] * q * model.dx)
         self.local_rows = {split: stepper.owned_dofs(FIELDS_OF_SPLIT[split]) for split in self.splits}
         start = stepper.W.dofmap.index_map.local_range[0] * stepper.W.dofmap.index_map_bs
         # owned global rows of each split (sorted, as MPIAIJ sub-matrices need)
@@ -284,12 +298,13 @@ class BlockPreconditioner:
             form += ufl.replace(J, {trial: self._components(dim, (None, None, None, None, d_lam)),
                                     test: self._components(dim, (None, None, None, None, q))})
         else:
-            c0, _, _ = schur
+            c0 = schur[0]
             form += c0 * ufl.inner(ufl.grad(d_lam), ufl.grad(q)) * model.dx
         return form
 
     def _schur_coefficients(self, model, mid):
-        """(c0, mass and Laplacian coefficients of the screened part) at the scheme's state."""
+        """(c0, mass and Laplacian coefficients of the screened part, the weight 1/w of the
+        viscous part's lumped mass or None without viscosity) at the scheme's state."""
         g = model.porosity(mid)
         rate = self.scheme.new_coefficient(model.dt)  # midpoint: 1/dt; BDF2: a0/dt
         theta = self.scheme.new_weight
@@ -297,17 +312,24 @@ class BlockPreconditioner:
         a_s = model.solid_density(mid) * rate
         kappa = theta * model.friction_coefficient(mid)
         e = theta ** 2 / rate * longitudinal_modulus(model.cfg.model, model.dim) * model.stiffness(mid)
-        n0 = g**2 * (a_s + kappa) + 2 * g * (1 - g) * kappa + (1 - g) ** 2 * (a_f + kappa)
+        viscous = model.cfg.model.viscosity > 0
+        # the viscous stress 2 mu_f g eps(u_f) on a compression wave: 2 mu_f g k^2
+        v = theta * 2 * model.cfg.model.viscosity * g if viscous else 0
+        # det A = d0 + d1 k^2 + d2 k^4 and b.adj(A).b = n0 + n1 k^2
         d0 = (a_f + kappa) * (a_s + kappa) - kappa**2
+        d1 = e * (a_f + kappa) + v * (a_s + kappa)
+        n0 = g**2 * (a_s + kappa) + 2 * g * (1 - g) * kappa + (1 - g) ** 2 * (a_f + kappa)
+        n1 = g**2 * e + (1 - g) ** 2 * v
         c0 = n0 / d0
-        c_inf = g**2 / (a_f + kappa)
-        screening = ufl.max_value(1 - c_inf / c0, SCREENING_FLOOR)
-        B = e * (a_f + kappa) * screening
-        return c0, n0 / B, g**2 * e / B
+        # S^-1 = det A / (k^2 n) = c0 / k^2 + w + B / (n0 + n1 k^2), w = d2 / n1; without
+        # viscosity B = e (a_f + kappa) (1 - c_inf / c0), c_inf = g^2 / (a_f + kappa)
+        w = v * e / n1 if viscous else 0
+        B = ufl.max_value(d1 - d0 * n1 / n0 - w * n0, SCREENING_FLOOR * d1)
+        return c0, n0 / B, n1 / B, (1 / w if viscous else None)
 
     @staticmethod
     def _screened_form(model, V, schur):
-        _, mass, laplace = schur
+        _, mass, laplace, _ = schur
         lam, q = ufl.TrialFunctions(V)[4], ufl.TestFunctions(V)[4]
         return (mass * lam * q + laplace * ufl.inner(ufl.grad(lam), ufl.grad(q))) * model.dx
 
@@ -322,13 +344,15 @@ class BlockPreconditioner:
         for split in self.splits:
             same_split[np.ix_(FIELDS_OF_SPLIT[split], FIELDS_OF_SPLIT[split])] = True
         self.P = field_blocks_matrix(template, field_of_dof, same_split)
-        self.screened_full = self.screened = None
+        self.screened_full = self.screened = self.viscous = None
         if self.doubly:
             mu_only = np.zeros_like(same_split)
             mu_only[np.ix_(FIELDS_OF_SPLIT["mu"], FIELDS_OF_SPLIT["mu"])] = True
             self.screened_full = field_blocks_matrix(template, field_of_dof, mu_only)
             is_mu = self.index_sets["mu"]
             self.screened = self.screened_full.createSubMatrix(is_mu, is_mu)
+            if self.viscous_form is not None:
+                self.viscous = self.screened.createVecLeft()
         return self.P
 
     def _field_of_dof(self) -> np.ndarray:
@@ -346,6 +370,23 @@ class BlockPreconditioner:
         if self.doubly:
             assemble_into(self.screened_form, self.screened_full)
             self.screened_full.createSubMatrix(self.index_sets["mu"], self.index_sets["mu"], submat=self.screened)
+        if self.viscous is not None:
+            self._assemble_viscous()
+
+    def _assemble_viscous(self) -> None:
+        """The Schur's viscous part w M_L^-1 (M_L the row-sum lumped mass) on the mu split's rows,
+        zero on constrained and Dirichlet rows (there the Laplacian part's identity acts alone)."""
+        stepper = self.stepper
+        lumped = dolfinx_mpc.assemble_vector(self.viscous_form, stepper.mpc)
+        lumped.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        rows = self.local_rows["mu"]
+        weights = lumped.array_r[rows]
+        lumped.destroy()
+        fixed = np.concatenate([bc.dof_indices()[0] for bc in stepper.bcs] + [np.empty(0, dtype=np.int32)])
+        inverse = np.zeros_like(weights)
+        free = (weights > 0) & ~np.isin(rows, fixed)
+        inverse[free] = 1.0 / weights[free]
+        self.viscous.array[:] = inverse
 
     def configure(self, pc: PETSc.PC, prefix: str, user_set) -> None:
         """Define the splits on ``pc`` (type fieldsplit) and the Schur sum on the mu split
@@ -357,7 +398,7 @@ class BlockPreconditioner:
         if self.doubly and not user_set(prefix + "fieldsplit_mu_pc_type"):
             sub = subs["mu"].getPC()
             sub.setType("python")
-            sub.setPythonContext(SchurSum(self.screened, prefix + "fieldsplit_mu_", self))
+            sub.setPythonContext(SchurSum(self.screened, prefix + "fieldsplit_mu_", self, self.viscous))
         if not user_set(prefix + "fieldsplit_velocity_pc_type"):
             sub = subs["velocity"].getPC()
             sub.setType("python")

@@ -250,10 +250,6 @@ class SneezeConfig(SectionedConfig):
     solver: SneezeSolver = SneezeSolver()
 
     def __post_init__(self):
-        _require(not (self.material.viscous_water and self.solver.linear_solver == "block"), "solver",
-                 "linear_solver", self.solver.linear_solver, "cannot yet precondition the water's viscosity (its "
-                 "Schur part has no viscous term; the Krylov solve stalls): set [material] viscous_water = false "
-                 "or [solver] linear_solver = \"mumps\"")
         t_end = self.end_time
         _require(t_end >= self.time.dt, "time", "t_end", t_end, f"must be >= dt = {self.time.dt!r}")
         for key, section, value in (("t_end", "time", t_end), ("interval", "output", self.output.interval)):

@@ -639,7 +639,7 @@ def fixed_advance(stepper: TimeStepper, measure, ends: dict, levels: int, notify
                 stepper.set_dt(size)
                 reports.append(stepper.step())
                 part, carry = measure(stepper, size, carry)
-                increments = {k: increments.get(k, 0.0) + v for k, v in part.items()}
+                increments = StepIntegrals.summed(increments, part)
         except SolverError as err:
             first_failure = first_failure or err
             stepper.restore(start)
@@ -702,7 +702,7 @@ def adaptive_advance(stepper: TimeStepper, dt: float, dt_limit: float, measure=N
                 halves.append(stepper.step())
                 if measure is not None:
                     part, carry = measure(stepper, 0.5 * dt, carry)
-                    increments = {k: increments.get(k, 0.0) + v for k, v in part.items()}
+                    increments = StepIntegrals.summed(increments, part)
         except SolverError:
             stepper.restore(start)
             rejected += 1

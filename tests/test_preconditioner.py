@@ -92,6 +92,30 @@ def test_krylov_counts_do_not_grow_with_dt_in_a_walled_box(scheme):
     assert means[1e4] <= 1.5 * means[1e-2] and max(means.values()) <= KRYLOV_BOUND[3], means
 
 
+def test_water_viscosity_keeps_krylov_counts_in_a_walled_box():
+    """With the water's viscosity (mu_f = 1: at dt = 1e4 its Stokes operator dominates the inertia
+    and the friction in the velocity block) quasi-static steps still take at most twice the Krylov
+    iterations per Newton iteration of dynamic ones: the walled 3D box of the test above, BDF2, the
+    Krylov solve to 1e-5 as the sneeze runs it. Measured 12.6 against 8.0 serial, 12.9 against 8.0
+    on 2 ranks. Bug it catches: the multiplier's Schur approximation without its viscous part
+    w M^-1 (the Cahouet-Chabard term of Stokes flow): 48.2 serial, 33.0 on 2 ranks at dt = 1e4,
+    measured."""
+    from porodolfinx.column import ColumnBox
+    from porodolfinx.driver import Driver
+
+    benchmark = walled_box_benchmark()
+    means = {}
+    for dt in (1e-2, 1e4):
+        spec = dict(benchmark.BASE, dim=3, level=4, solver="block", steps=2, sweep=benchmark.VISCOSITY_SWEEP, scheme="bdf2",
+                    dt=dt, viscosity=1.0)
+        cfg = benchmark.case_config(spec).replace(solver=dict(linear_rtol=1e-5))
+        result = Driver(ColumnBox(cfg), COMM, progress=False).run()
+        assert result.completed, result.message
+        its = result.stepper.linear_iterations
+        means[dt] = sum(its) / len(its)
+    assert means[1e4] <= 2.0 * means[1e-2], means
+
+
 def test_block_matches_mumps_compressible_matrix():
     block = advance(box_config("compressible_matrix", 2, 8, "block"))
     direct = advance(box_config("compressible_matrix", 2, 8, "mumps"))
@@ -259,18 +283,18 @@ def test_failed_inner_solve_is_reported(inner, expected):
 
 def test_sneeze_with_block_solver_matches_mumps(tmp_path_factory):
     """The coarse 2D sneeze (open top, no-slip walls, blended material, the ostia's valves and the
-    ring; as ``sneeze --dim 3`` runs it: at k = 1e-10 m^2, without the water's viscosity, which
-    the block solver refuses, the pump and the osculum's plug, with which its Krylov solve
-    stalls: 300 iterations at 4.9e-5 in the pump's first step, at 9.4e-4 as the plug closes) over its first 120 s, with a
+    ring, the water's viscosity; at k = 1e-10 m^2, without the pump and the osculum's plug, as the
+    3D defaults have them) over its first 120 s, with a
     fresh Jacobian each iteration as there: the block solver reproduces the MUMPS run's volumes to
-    1e-7 of their size (both Newtons stop at 1e-11; measured 5.1e-9 on 2 ranks). With the kept
+    1e-7 of their size (both Newtons stop at 1e-11; measured 3.4e-8 on 2 ranks, the water that left
+    the tissue). With the kept
     Jacobian the first step took 20 Newton iterations at the block solver's floor, and one CI
     machine's 2-rank run stopped there."""
     from porodolfinx.sneeze import run_sneeze
     from porodolfinx.sneeze_config import SneezeConfig
 
     base = SneezeConfig().replace(mesh=dict(size_factor=3.0), time=dict(dt=20.0, t_end=120.0),
-                                  output=dict(interval=60.0), material=dict(viscous_water=False, permeability=1e-10),
+                                  output=dict(interval=60.0), material=dict(permeability=1e-10),
                                   pump=dict(enabled=False), protocol=dict(rest_s=0.0, osculum_closure=0.0))
     runs = {}
     for solver in ("block", "mumps"):
