@@ -122,10 +122,11 @@ DEFAULT_3D = {"sponge": {"mirror": True, "body_layer": 0.1, "body_grading": 1.0,
               # water's viscosity, the pump and the osculum's plug. The block solver runs them now (the
               # Schur part's viscous term), but on the coarse 3D sponge the plug's closing step then
               # needs 2-3 substeps and the steps 100-300 Krylov iterations per Newton iteration.
+              # The ring keeps the earlier default tension (0.2) they were measured with.
               # Without the pump the tight tissue (which lets the pump inflate the 2D sponge) only
               # slows the drainage: the 3D run keeps the permeability it was measured at
               "material": {"viscous_water": False, "permeability": 1e-10}, "pump": {"enabled": False},
-              "protocol": {"front_width": 0.5, "osculum_closure": 0.0},
+              "protocol": {"front_width": 0.5, "osculum_closure": 0.0, "osculum_amplitude": 0.2},
               "time": {"dt": 60.0}, "output": {"interval": 60.0},
               # Newton to 1e-11: the block solver's Krylov residual floors at 5e-12 in the valves' steps
               "solver": {"linear_solver": "block", "reuse_jacobian": False, "atol": 1e-11}}

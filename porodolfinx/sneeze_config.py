@@ -78,11 +78,16 @@ class ProtocolSection:
     width around a fibre, mm; ostia_closure: friction factor of the dermal layer with the ostia
     closed (1: open); osculum_closure: friction of the osculum's opening, constricted, over the
     tissue's (the tip's sphincter plugs it; 0: the ring only narrows it).
+
+    The ring and the plug are soft (0.05 and 10): the ring's squeeze otherwise shrinks the sponge
+    against the pump's inflation (coarse test sponge, k = 1e-12 m^2: +0.76 mm^2 at 0.05 against
+    +0.37 at 0.2), and with the plug at 100 the larger inflation does not get through the
+    osculum's reopening (Newton diverges there, also in substeps of dt/8; at 10 it does).
     """
 
     cycles: int = 3
     rest_s: float = 60.0
-    osculum_amplitude: float = 0.2
+    osculum_amplitude: float = 0.05
     wall_amplitude: float = 0.3
     osculum_contraction_s: float = 60.0
     inflation_s: float = 180.0
@@ -90,7 +95,7 @@ class ProtocolSection:
     recovery_s: float = 240.0
     ostia_lead_s: float = 30.0
     ostia_closure: float = 1000.0
-    osculum_closure: float = 100.0
+    osculum_closure: float = 10.0
     wall_wave_speed: float = 4.0
     front_width: float = 0.3
     fibre_width: float = 0.15

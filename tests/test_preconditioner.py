@@ -295,7 +295,8 @@ def test_sneeze_with_block_solver_matches_mumps(tmp_path_factory):
 
     base = SneezeConfig().replace(mesh=dict(size_factor=3.0), time=dict(dt=20.0, t_end=120.0),
                                   output=dict(interval=60.0), material=dict(permeability=1e-10),
-                                  pump=dict(enabled=False), protocol=dict(rest_s=0.0, osculum_closure=0.0))
+                                  pump=dict(enabled=False),
+                                  protocol=dict(rest_s=0.0, osculum_closure=0.0, osculum_amplitude=0.2))
     runs = {}
     for solver in ("block", "mumps"):
         path = tmp_path_factory.mktemp(f"sneeze_{solver}") if COMM.rank == 0 else None

@@ -13,8 +13,10 @@ from porodolfinx.sneeze_summary import cycle_outcomes, resting_flow
 from conftest import REPO
 
 # one cycle, its phases shortened (the wall's front at 8 um/s crosses the 2.1 mm tract in 265 s)
+# the ring and the plug of the earlier defaults (0.2 and 100, stiffer than today's 0.05 and 10),
+# with which these tests' numbers and the regression data were measured
 ONE_CYCLE = dict(cycles=1, rest_s=40.0, osculum_contraction_s=40.0, inflation_s=100.0, canal_contraction_s=320.0,
-                 recovery_s=160.0, wall_wave_speed=8.0)
+                 recovery_s=160.0, wall_wave_speed=8.0, osculum_amplitude=0.2, osculum_closure=100.0)
 # the tight tissue (k = 1e-12 m^2: the pump holds 4 Pa against the closed osculum; the default
 # 1.5e-12 inflates this coarse sponge by 0.5 % only, and 1e-12 on the default mesh does not get
 # through the osculum's reopening)
