@@ -321,7 +321,7 @@ class BlockPreconditioner:
         n0 = g**2 * (a_s + kappa) + 2 * g * (1 - g) * kappa + (1 - g) ** 2 * (a_f + kappa)
         n1 = g**2 * e + (1 - g) ** 2 * v
         c0 = n0 / d0
-        # S^-1 = det A / (k^2 n) = c0 / k^2 + w + B / (n0 + n1 k^2), w = d2 / n1; without
+        # S^-1 = det A / (k^2 n) = 1 / (c0 k^2) + w + B / (n0 + n1 k^2), w = d2 / n1; without
         # viscosity B = e (a_f + kappa) (1 - c_inf / c0), c_inf = g^2 / (a_f + kappa)
         w = v * e / n1 if viscous else 0
         B = ufl.max_value(d1 - d0 * n1 / n0 - w * n0, SCREENING_FLOOR * d1)
