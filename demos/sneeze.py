@@ -73,7 +73,9 @@ series = result.series
 
 # ## What must hold
 # The run completes; the solid volume is conserved (the label map is a bijection of the box);
-# the pump inflates the sponge while its osculum is constricted;
+# the pump inflates the sponge while its osculum is constricted, and the sponge stays inflated
+# until the contraction (at the inflation's end at least half its peak growth: a ring that
+# squeezes the sponge against the pump loses most of it first);
 # in every contraction most of the sponge's loss of volume leaves through the osculum (the ostia
 # are closed) and the sponge's volume balance closes (its decrease is what left through the
 # osculum and the dermis: with the pump on the pumped through-flow enters by the dermis and
@@ -94,8 +96,8 @@ if MPI.COMM_WORLD.rank == 0:
     print(f"tissue: -{check.shrinkage:.4f} mm^2, water that left it {check.water_left:.4f} ({100 * check.mismatch:+.1f} %); "
           f"solid volume drift {check.solid_drift:.2e}")
 assert all(c["osculum_share"] > 0.8 for c in cycles)
-if cfg.pump.enabled:  # pumping against the constricted osculum inflates the sponge
-    assert all(c["inflation_volume_increase"] > 0 for c in cycles), cycles
+if cfg.pump.enabled:  # pumping against the constricted osculum inflates the sponge, which stays inflated
+    assert all(c["inflation_volume_increase"] > 0.5 * c["inflation_peak_increase"] > 0 for c in cycles), cycles
 for c in cycles:
     balance = c["osculum_outflow"] + c["dermal_outflow"] - c["contraction_volume_decrease"]
     assert abs(balance) < 0.02 * c["contraction_volume_decrease"], (balance, c)
