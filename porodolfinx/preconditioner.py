@@ -353,6 +353,9 @@ class BlockPreconditioner:
             self.screened = self.screened_full.createSubMatrix(is_mu, is_mu)
             if self.viscous_form is not None:
                 self.viscous = self.screened.createVecLeft()
+                # the mu rows the viscous part acts on: not Dirichlet (the bcs are fixed for the run)
+                fixed = np.concatenate([bc.dof_indices()[0] for bc in self.stepper.bcs] + [np.empty(0, np.int32)])
+                self.viscous_rows = ~np.isin(self.local_rows["mu"], fixed)
         return self.P
 
     def _field_of_dof(self) -> np.ndarray:
@@ -382,9 +385,8 @@ class BlockPreconditioner:
         rows = self.local_rows["mu"]
         weights = lumped.array_r[rows]
         lumped.destroy()
-        fixed = np.concatenate([bc.dof_indices()[0] for bc in stepper.bcs] + [np.empty(0, dtype=np.int32)])
         inverse = np.zeros_like(weights)
-        free = (weights > 0) & ~np.isin(rows, fixed)
+        free = (weights > 0) & self.viscous_rows
         inverse[free] = 1.0 / weights[free]
         self.viscous.array[:] = inverse
 
