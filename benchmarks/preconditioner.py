@@ -52,14 +52,6 @@ WALLED_SWEEPS = ("dt_walls", VISCOSITY_SWEEP)
 MUSCLE = {"kind": "patch", "S0": 0.3, "W": 0.25, "T": 1.0}
 
 
-def blas_library() -> str:
-    """The file behind libblas.so.3 in this process (Debian's alternatives pick it)."""
-    with open("/proc/self/maps") as maps:
-        names = {line.split()[-1] for line in maps if "/" in line}
-    paths = {path for path in names if path.rsplit("/", 1)[-1].startswith(("libblas", "libopenblas", "libmkl"))}
-    return ", ".join(sorted(os.path.realpath(path) for path in paths)) or "unknown"
-
-
 def case_config(spec: dict, fem: dict | None = None):
     """The configuration of a case ``spec`` (and its ``[fem]`` section ``fem``)."""
     from porodolfinx.config import Config, config_from_dict
@@ -91,6 +83,7 @@ def run_case(spec: dict) -> dict:
     from mpi4py import MPI
     from petsc4py import PETSc
 
+    from porodolfinx.blas import loaded_blas
     from porodolfinx.column import ColumnBox
     from porodolfinx.driver import Driver
     from porodolfinx.interval import PeriodicBox
@@ -117,7 +110,7 @@ def run_case(spec: dict) -> dict:
                   linear_s_per_step=comm.allreduce(stepper.seconds["linear"], op=MPI.MAX) / steps,
                   assembly_s_per_step=comm.allreduce(stepper.seconds["assembly"], op=MPI.MAX) / steps,
                   peak_rss_mb=comm.allreduce(rss, op=MPI.SUM), peak_rss_mb_per_rank=comm.allreduce(rss, op=MPI.MAX),
-                  blas=blas_library(), failure=failure)
+                  blas=loaded_blas(), failure=failure)
     return record if comm.rank == 0 else None
 
 

@@ -23,6 +23,7 @@ from pathlib import Path
 
 from mpi4py import MPI
 
+from .blas import reference_blas_note
 from .checkpoint import check_same_config, read_meta, restore_checkpoint, write_checkpoint
 from .config import ConfigError
 from .diagnostics import StepIntegrals
@@ -115,6 +116,9 @@ class Driver:
         self._say("building the mesh and compiling the forms")
         sc.say = self._say
         self.stepper = sc.build(self.comm)
+        note = reference_blas_note(self.stepper.cfg.solver.linear_solver)
+        if note:
+            self._say(note)
         self.integrals = StepIntegrals(sc.step_integrals())
         self.values = sc.state_values()
         self.exports = sc.exports(self.outdir)

@@ -167,9 +167,9 @@ def snapshot_plots(scenario, outdir: Path) -> list[Path]:
 
 class FlowAnimation(Export):
     """``sneeze_flow.gif``: the water flow and the tissue's outline at every output of the run
-    (2D). The flows are kept on rank 0 and drawn at the end on one log colour scale for the whole
-    run (``SPEED_DECADES`` below its fastest speed), so that the jet and the resting flow compare
-    across frames; a restarted run animates its own outputs."""
+    (2D). The flows are kept on rank 0 and drawn at the end, by all ranks, on one log colour scale
+    for the whole run (``SPEED_DECADES`` below its fastest speed), so that the jet and the resting
+    flow compare across frames; a restarted run animates its own outputs."""
 
     FRAME_DPI = 60
     FRAME_MS = 120
@@ -189,22 +189,33 @@ class FlowAnimation(Export):
             self.flows.append((self.scenario.stepper.t * self.scenario.units.time, flow))
 
     def close(self) -> list[Path]:
-        import matplotlib.pyplot as plt
-        from PIL import Image
-
-        if not self.flows:
-            return []
-        fastest = max(_speed_um_s(self.scenario, flow[1]).max() for _, flow in self.flows)
+        """Draw the frames (collective: dealt round-robin to the ranks, which draw them in
+        parallel; rank 0 writes the GIF)."""
+        comm = self.scenario.stepper.comm
+        root = comm.rank == 0
+        fastest = comm.bcast(max((_speed_um_s(self.scenario, flow[1]).max() for _, flow in self.flows),
+                                 default=0.0) if root else None, root=0)
         if not fastest > 0:
             return []
         speed_range = (fastest * 10.0 ** -self.SPEED_DECADES, fastest)
-        frames = []
-        for t_s, flow in self.flows:
-            fig = _flow_figure(self.scenario, flow, dpi=self.FRAME_DPI, t_s=t_s, speed_range=speed_range)
-            fig.canvas.draw()
-            rgb = np.asarray(fig.canvas.buffer_rgba())[..., :3]
-            plt.close(fig)
-            frames.append(Image.fromarray(rgb).convert("P", palette=Image.ADAPTIVE))
+        dealt = comm.scatter([self.flows[rank::comm.size] for rank in range(comm.size)] if root else None, root=0)
+        drawn = comm.gather([self._frame(t_s, flow, speed_range) for t_s, flow in dealt], root=0)
+        if not root:
+            return []
+        frames = [None] * len(self.flows)
+        for rank, part in enumerate(drawn):
+            frames[rank::comm.size] = part
         with atomic_path(self.path) as tmp:
             frames[0].save(tmp, format="GIF", save_all=True, append_images=frames[1:], duration=self.FRAME_MS, loop=0)
         return [self.path]
+
+    def _frame(self, t_s: float, flow, speed_range):
+        """One frame as a palette image."""
+        import matplotlib.pyplot as plt
+        from PIL import Image
+
+        fig = _flow_figure(self.scenario, flow, dpi=self.FRAME_DPI, t_s=t_s, speed_range=speed_range)
+        fig.canvas.draw()
+        rgb = np.asarray(fig.canvas.buffer_rgba())[..., :3]
+        plt.close(fig)
+        return Image.fromarray(rgb).convert("P", palette=Image.ADAPTIVE)

@@ -7,9 +7,12 @@ set -euo pipefail
 repo="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 venv="${PORODOLFINX_VENV:-$repo/.venv}"
 
+# libopenblas0-serial: MUMPS factorises in dense BLAS-3 kernels, 3-7x faster on OpenBLAS than
+# on Debian's default reference BLAS (benchmarks/results/mumps_blas.md); the serial build, so
+# that MPI ranks do not oversubscribe the cores. It becomes the system's libblas.so.3.
 packages=(python3-dolfinx-real python3-dolfinx-mpc python3-petsc4py python3-mpi4py openmpi-bin
           python3-gmsh python3-scipy python3-matplotlib python3-pytest python3-venv python3-pip
-          python3-setuptools)
+          python3-setuptools libopenblas0-serial)
 
 missing=()
 for pkg in "${packages[@]}"; do
@@ -25,6 +28,12 @@ if ((${#missing[@]})); then
     apt-get update -qq
     apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
 fi
+
+multiarch="$(uname -m)-linux-gnu"
+case "$(readlink -f "/usr/lib/$multiarch/libblas.so.3" || true)" in
+    */blas/libblas.so*) echo "setup: warning: libblas.so.3 is the reference BLAS: MUMPS runs 3-7x slower;" \
+                             "update-alternatives --config libblas.so.3-$multiarch selects OpenBLAS" >&2 ;;
+esac
 
 # Debian's dolfinx, petsc4py and mpi4py use Open MPI; MPICH's mpirun would run serial copies.
 if [ "$(readlink -f "$(command -v mpirun)")" != "$(readlink -f /usr/bin/mpirun.openmpi)" ]; then

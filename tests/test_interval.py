@@ -155,7 +155,8 @@ def test_two_ranks_equal_serial(case, shared_tmp_path, comm):
                                "--output", str(out), "--quiet"], env=clean_env(), capture_output=True, text=True)
         assert proc.returncode == 0, proc.stderr[-2000:]
         profiles = np.load(out / "profiles.npz")
-        assert np.array_equal(profiles["x"], serial.x)
+        # the same points to round-off (OpenBLAS's dgemm in the push-forward rounds by block shape)
+        assert np.abs(profiles["x"] - serial.x).max() <= 8 * np.finfo(float).eps * np.abs(serial.x).max()
         pairs = [(profiles["xi"], serial.xi), (profiles["phi"], serial.phi), (profiles["u_s"], serial.u_s),
                  (profiles["pressure"], serial.pressure)]
         series = read_timeseries(out / "timeseries.csv")

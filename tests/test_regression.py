@@ -24,7 +24,9 @@ def test_reproduces_stored_outputs(name, comm):
     if comm.rank != 0:  # FEniCSx profiles are gathered on rank 0
         return
     stored = np.load(HERE / f"{name}.npz")
-    assert np.array_equal(x, stored["x"]) and np.allclose(t, stored["t"], rtol=0, atol=1e-14)
+    # the same points to round-off (OpenBLAS's dgemm in the push-forward rounds by block shape)
+    assert np.abs(x - stored["x"]).max() <= 8 * np.finfo(float).eps * np.abs(stored["x"]).max()
+    assert np.allclose(t, stored["t"], rtol=0, atol=1e-14)
     for key, new in {**fields, **series}.items():
         scale = np.abs(stored[key]).max()
         assert scale > 0, key
