@@ -31,7 +31,6 @@ from .driver import Driver, RunResult
 from .exports import Export, VertexFields
 from .fibres import FibreMuscle, reference_direction
 from .forms import Fields
-from .friction import KozenyCarmanFriction
 from .materials import BlendedMaterial, UniformMaterial
 from .pump import SlipPump
 from .scenario import Scenario, Schedule
@@ -106,16 +105,13 @@ class SpongeValves:
     """The friction field of the tissue and its valves (:class:`porodolfinx.materials.BlendedMaterial`):
     the canals ``canal_factor`` times the tissue's friction (more permeable); where the dermal layer
     d(X) is, the ostia's state s(t) (0 open, 1 closed) blends that into ``ostia_closure`` times the
-    tissue's friction, canals included (closed ostia close the canals' mouths); and the osculum's tip,
-    constricted in proportion to its ring's tension, plugs the opening between the lips (the top
-    ``lip_depth`` of the atrium) with ``osculum_closure`` times the tissue's friction (the water there
-    rubs against the bath's trace solid, whose friction law gives ``bath_ratio`` of the tissue's).
-    The states are constants refreshed by :meth:`update`. Friction does no work, so the valves add
-    no power: closing them raises the dissipation."""
+    tissue's friction, canals included (closed ostia close the canals' mouths). It also keeps the
+    osculum tip's state, which :class:`OsculumPlug` follows. The states are constants refreshed by
+    :meth:`update`. Friction does no work, so the ostia add no power: closing them raises the
+    dissipation."""
 
-    def __init__(self, msh, geometry, protocol, schedule: SneezeSchedule, time_unit: float, canal_factor: float,
-                 bath_ratio: float):
-        self.geometry, self.protocol, self.canal_factor, self.bath_ratio = geometry, protocol, canal_factor, bath_ratio
+    def __init__(self, msh, geometry, protocol, schedule: SneezeSchedule, time_unit: float, canal_factor: float):
+        self.geometry, self.protocol, self.canal_factor = geometry, protocol, canal_factor
         self.schedule, self.time_unit = schedule, time_unit
         self.ostia = fem.Constant(msh, 0.0)
         self.osculum = fem.Constant(msh, 0.0)
@@ -135,12 +131,37 @@ class SpongeValves:
 
     def __call__(self, X):
         geo, p = self.geometry, self.protocol
-        inside = geo.interval_indicator(UflSteps)
         canal = geo.canal_indicator(X, UflSteps)
         closing = self.ostia * geo.dermal_indicator(X, UflSteps)
-        tip = inside(geo.body_height - geo.lip_depth, geo.body_height, X[geo.dim - 1]) * geo.atrium_footprint(X, UflSteps)
-        return ((1 + (self.canal_factor - 1) * canal) * (1 - closing) + p.ostia_closure * closing
-                + self.osculum * tip * p.osculum_closure / self.bath_ratio)
+        return (1 + (self.canal_factor - 1) * canal) * (1 - closing) + p.ostia_closure * closing
+
+
+class OsculumPlug:
+    """The osculum tip's sphincter, closed in proportion to its ring's tension s(t)
+    (:meth:`SpongeValves.osculum_closed`): a porous plug anchored to the lips in the opening
+    between them (the top ``lip_depth`` of the atrium, in the space coordinates x, where the
+    tissue is not), the drag -s(t) osculum_closure K_tissue u_f on the water there. An external
+    force of the Lagrange-d'Alembert principle (the lips hold the plug; they are at rest on the
+    sneeze's time scales), its power -s osculum_closure K_tissue |u_f|^2 <= 0 in
+    ``muscle_power``. (As friction against the bath's trace solid the plug dragged that solid
+    out of the opening: 0.25 mm up, the whole lip depth, within 60 s of closing.)"""
+
+    def __init__(self, msh, geometry, tissue, state: fem.Constant, closure: float, g_tissue: float):
+        self.msh, self.geometry, self.tissue, self.state = msh, geometry, tissue, state
+        self.closure, self.g_tissue = closure, g_tissue
+
+    def region(self, X):
+        """The opening between the lips: 1 in its free water, 0 in tissue and elsewhere."""
+        geo = self.geometry
+        x = ufl.SpatialCoordinate(self.msh)
+        inside = geo.interval_indicator(UflSteps)
+        return (inside(geo.body_height - geo.lip_depth, geo.body_height, x[geo.dim - 1])
+                * geo.atrium_footprint(x, UflSteps) * (1 - self.tissue(X)))
+
+    def densities(self, model, f):
+        drag = (-self.closure * model.friction.coefficient(self.g_tissue) * self.state * self.region(model.label(f))
+                * f.u_f)
+        return drag, 0 * f.u_s
 
 
 class ChoanocytePump(SlipPump):
@@ -271,12 +292,13 @@ class Sneeze(Scenario):
                                    bath=UniformMaterial(m.g0_bath, rho * (1 - m.g0_bath), m.bath_stiffness))
         self.fibres = geo.fibres()
         self.muscle = TissueMuscle(msh, self.fibres, cfg.protocol, self.protocol, self.units.time, self.tissue)
-        kozeny = KozenyCarmanFriction()  # its dependence on g: the bath's friction against the tissue's
         self.valves = SpongeValves(msh, geo, cfg.protocol, self.protocol, self.units.time,
-                                   canal_factor=1.0 / m.canal_permeability_ratio,
-                                   bath_ratio=kozeny.coefficient(m.g0_bath) / kozeny.coefficient(m.g0_body))
+                                   canal_factor=1.0 / m.canal_permeability_ratio)
         material = dataclasses.replace(material, friction_field=self.valves)
         forces = [self.muscle] if self.muscle.has_hoops else []
+        if cfg.protocol.osculum_closure > 0:
+            forces.append(OsculumPlug(msh, geo, self.tissue, self.valves.osculum, cfg.protocol.osculum_closure,
+                                      m.g0_body))
         self.pump = None
         if cfg.pump.enabled:
             um_per_s = 1e-6 * self.units.time / self.units.length  # in the solver's velocity unit

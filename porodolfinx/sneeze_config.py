@@ -76,13 +76,14 @@ class ProtocolSection:
     wall_wave_speed: of the contraction front along the wall tracts, um/s (observed 0.3-1 in
     peripheral and 1-4 in central canals); front_width: of the front, mm; fibre_width: activation
     width around a fibre, mm; ostia_closure: friction factor of the dermal layer with the ostia
-    closed (1: open); osculum_closure: friction of the osculum's opening, constricted, over the
-    tissue's (the tip's sphincter plugs it; 0: the ring only narrows it).
+    closed (1: open); osculum_closure: the drag on the water in the osculum's opening, constricted,
+    over the tissue's friction (the tip's sphincter plugs it, :class:`porodolfinx.sneeze.OsculumPlug`;
+    0: the ring only narrows it).
 
-    The ring and the plug are soft (0.05 and 10): the ring's squeeze otherwise shrinks the sponge
-    against the pump's inflation (coarse test sponge, k = 1e-12 m^2: +0.76 mm^2 at 0.05 against
-    +0.37 at 0.2), and with the plug at 100 the larger inflation does not get through the
-    osculum's reopening (Newton diverges there, also in substeps of dt/8; at 10 it does).
+    The ring is soft (0.05): its squeeze otherwise shrinks the sponge against the pump's
+    inflation (default sponge, first cycle: +0.31 mm^2 at 0.05 against -0.04 at 0.2). The plug
+    at 100 holds 92 % of what a closed one (1000) does (+0.306 against +0.331 mm^2; at 10:
+    +0.225).
     """
 
     cycles: int = 3
@@ -95,7 +96,7 @@ class ProtocolSection:
     recovery_s: float = 240.0
     ostia_lead_s: float = 30.0
     ostia_closure: float = 1000.0
-    osculum_closure: float = 10.0
+    osculum_closure: float = 100.0
     wall_wave_speed: float = 4.0
     front_width: float = 0.3
     fibre_width: float = 0.15

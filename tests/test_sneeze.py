@@ -13,10 +13,8 @@ from porodolfinx.sneeze_summary import cycle_outcomes, resting_flow
 from conftest import REPO
 
 # one cycle, its phases shortened (the wall's front at 8 um/s crosses the 2.1 mm tract in 265 s)
-# the ring and the plug of the earlier defaults (0.2 and 100, stiffer than today's 0.05 and 10),
-# with which these tests' numbers and the regression data were measured
 ONE_CYCLE = dict(cycles=1, rest_s=40.0, osculum_contraction_s=40.0, inflation_s=100.0, canal_contraction_s=320.0,
-                 recovery_s=160.0, wall_wave_speed=8.0, osculum_amplitude=0.2, osculum_closure=100.0)
+                 recovery_s=160.0, wall_wave_speed=8.0)
 # the tight tissue (k = 1e-12 m^2: the pump holds 4 Pa against the closed osculum; the default
 # 1.5e-12 inflates this coarse sponge by 0.5 % only, and 1e-12 on the default mesh does not get
 # through the osculum's reopening)
@@ -51,10 +49,10 @@ def pumping(tmp_path_factory):
 
 def test_contraction_expels_water_through_the_osculum(coarse):
     """Pump off. The ostia close before the contraction, so the water the contracting tissue gives
-    up leaves through the osculum: 86.6 % of the sponge volume's decrease in the contraction (target
-    80 %; 0.277 mm^2), the rest through the dermis; and the sponge's volume balance closes: its
-    decrease equals the water out through the osculum and the dermis to 2 % (0.9 %). Bugs it
-    catches: ostia that never close (``ostia_closure`` = 1: 73.9 % through the osculum), the
+    up leaves through the osculum: 86.7 % of the sponge volume's decrease in the contraction (target
+    80 %; 0.276 mm^2), the rest through the dermis; and the sponge's volume balance closes: its
+    decrease equals the water out through the osculum and the dermis to 2 % (1.1 %). Bugs it
+    catches: ostia that never close (``ostia_closure`` = 1: 73.3 % through the osculum), the
     osculum's flux through its fixed section at the body's initial top instead of the opening that
     moves down with the shortening body (19.3 %)."""
     s = coarse.series
@@ -70,7 +68,7 @@ def test_contraction_expels_water_through_the_osculum(coarse):
 def test_tissue_gives_up_the_water_it_loses(coarse):
     """The water that left the tissue (BDF2's integral of the seepage through the tissue's moving
     surface) against the decrease of the tissue volume over the first contraction (from the
-    osculum's reopening to the recovery): within 5 % (-2.17 %; -2.44 % with ostia that stay open)."""
+    osculum's reopening to the recovery): within 5 % (-0.52 %; -0.64 % with ostia that stay open)."""
     check = volume_check(coarse.series, COARSE.protocol)
     assert check.shrinkage > 0.02 * coarse.series["tissue_volume"][0]
     assert abs(check.mismatch) < 0.05, check
@@ -98,14 +96,12 @@ def test_contraction_front_travels_at_the_prescribed_speed(coarse):
 def test_pump_drives_a_resting_flow_and_inflates_against_the_closed_osculum(pumping, coarse):
     """Pump on. At rest the water enters through the dermis and leaves through the osculum (35.9
     tissue volumes per hour); while the osculum's tip is constricted the pump inflates the sponge:
-    from the constriction's start to the end of the inflation it grows by 0.386 mm^2 (7.7 % of
-    its volume), where without the pump the ring's pull on the lips shrinks it by 0.372 mm^2; no
+    from the constriction's start to the end of the inflation it grows by 0.401 mm^2 (8.0 % of
+    its volume), where without the pump the ring's pull on the lips shrinks it by 0.124 mm^2; no
     fibre tension is negative. Bugs it catches: the constricted osculum without its plug
-    (``osculum_closure`` = 0: the pumped water leaves, -0.416 mm^2), the tissue's resistance 100
-    times lower (k = 1e-10 m^2: the pump's stall pressure 0.04 Pa, -0.389 mm^2), the
-    pump pushing outwards (the resting flux negative), and in the solver a kept
-    Jacobian's update kept although it raised the residual (Newton then diverges as the plug
-    closes on the pumped flow)."""
+    (``osculum_closure`` = 0: the pumped water leaves, -0.146 mm^2), the tissue's resistance 100
+    times lower (k = 1e-10 m^2: the pump's stall pressure 0.04 Pa, -0.117 mm^2), and the
+    pump pushing outwards (the resting flux negative)."""
     assert pumping.completed, pumping.message
     s, off = pumping.series, coarse.series
     rest = resting_flow(s, COARSE.protocol)
@@ -117,37 +113,62 @@ def test_pump_drives_a_resting_flow_and_inflates_against_the_closed_osculum(pump
     assert min(s["osculum_tension"].min(), s["wall_tension"].min()) >= 0
 
 
+def test_the_plug_stays_in_the_osculum(tmp_path_factory):
+    """Pump on, 60 s into the inflation: the jet does not carry the bath's trace solid up out of
+    the osculum's opening (within a lip depth of the body's top): it rises by at most 0.02 mm
+    (measured: not at all; it sinks by 0.01-0.06 mm as the lips close in), for the closed tip's
+    plug is anchored to the lips. Bug it catches: the plug as friction against the trace solid
+    (the jet drags that solid, and the plug with it, out of the opening: up by 0.39 mm here and
+    0.28 mm, more than the lip depth, on the default mesh; the sponge volume, measured in the
+    labels, then counts the displaced bath as inflation)."""
+    from mpi4py import MPI
+
+    cfg = COARSE.replace(pump=dict(enabled=True), time=dict(t_end=140.0))
+    result = run(cfg, tmp_path_factory, "plug")
+    assert result.completed, result.message
+    st, geo = result.stepper, cfg.sponge
+    space, dofs = st.collapsed[0]  # the labels' displacement X - x: X_y < y where solid rose
+    owned = space.dofmap.index_map.size_local
+    x = space.tabulate_dof_coordinates()[:owned]
+    vertical = st.w.x.array[np.asarray(dofs)].reshape(-1, geo.dim)[:owned, geo.dim - 1]
+    opening = ((np.abs(x[:, : geo.dim - 1]) < geo.atrium_half_width).all(axis=1)
+               & (np.abs(x[:, geo.dim - 1] - geo.body_height) < geo.lip_depth))
+    risen = st.comm.allreduce(float(-vertical[opening].min(initial=0.0)), op=MPI.MAX)
+    assert risen < 0.02, risen
+
+
 def test_solid_volume_and_net_outflow(coarse):
-    """The solid volume int (1-g) is conserved to 1e-8 (measured 1.9e-9 here: the label map is a
+    """The solid volume int (1-g) is conserved to 1e-8 (measured 1.6e-9 here: the label map is a
     bijection of the box, so only the quadrature of the material fields limits it). No net water
     leaves through the open top (the mixture is incompressible and the solid stays in the box):
-    exactly for the consistent flux (measured 5e-15 of the body's shrinkage); the surface
-    integral converges to it at first order (3.6 % here)."""
+    exactly for the consistent flux (measured 4e-15 of the body's shrinkage); the surface
+    integral converges to it at first order (5.0 % here)."""
     s = coarse.series
     drift = np.abs(s["solid_volume"] - s["solid_volume"][0]).max() / s["solid_volume"][0]
     assert drift < 1e-8
     material = np.abs(s["tissue_solid"] - s["tissue_solid"][0]).max() / s["tissue_solid"][0]
-    assert material < 1e-7  # the body's own solid (1.0e-8)
+    assert material < 1e-7  # the body's own solid (9.8e-9)
     shrink = np.abs(s["sponge_volume"][0] - s["sponge_volume"]).max()
     assert np.abs(s["outflow_volume"]).max() <= 1e-12 * shrink
     assert np.abs(s["outflow_surface_volume"]).max() < shrink
 
 
 def test_water_leaving_the_tissue_matches_its_shrinkage_better_at_smaller_steps(coarse, tmp_path_factory):
-    """The tissue's volume check over the first contraction at dt = 20 s and 10 s: -2.17 % and
-    -2.02 % (-1.64 % at 5 s), smaller at the smaller step; the mesh's own error is most of it.
-    Guards the L-stable scheme: with the implicit midpoint rule the check is -715 % at 20 s (its
-    stiff modes ring undamped) and at 10 s Newton fails at t = 240 s, as the wall contracts."""
-    halved = run(COARSE.replace(time=dict(dt=10.0)), tmp_path_factory, "halved")
-    mismatch = [abs(volume_check(result.series, COARSE.protocol).mismatch) for result in (coarse, halved)]
-    assert mismatch[1] < mismatch[0] < 0.05, mismatch
+    """The tissue's volume check over the first contraction at dt = 20, 10 and 5 s converges in dt
+    to its value on this mesh: -0.521, -0.598 and -0.600 % (at 10 s 0.002 % from the 5 s value,
+    at 20 s 0.079 %), all within 5 %. Guards the L-stable scheme: with the implicit midpoint rule
+    the check is +54, +35 and -114 % (its stiff modes ring undamped)."""
+    runs = [coarse] + [run(COARSE.replace(time=dict(dt=dt)), tmp_path_factory, f"dt{dt:g}") for dt in (10.0, 5.0)]
+    mismatch = [volume_check(result.series, COARSE.protocol).mismatch for result in runs]
+    assert abs(mismatch[1] - mismatch[2]) < abs(mismatch[0] - mismatch[2]), mismatch
+    assert max(map(abs, mismatch)) < 0.05, mismatch
 
 
 def test_half_sponge_with_a_mirror_plane_matches_the_whole_one(coarse, tmp_path_factory):
     """The half model (``[sponge] mirror``: x >= 0, free slip for both phases on the plane x = 0),
     reported as the whole sponge, against the whole sponge on the same mesh sizes: the shrinkage
-    at the end of the canal contraction agrees to 1.1e-4 (its mesh differs), the solid volume is
-    conserved to 1e-8 and the water that left the body matches the shrinkage (3.0 %). Bugs it
+    at the end of the canal contraction agrees to 3.4e-4 (its mesh differs), the solid volume is
+    conserved to 1e-8 and the water that left the body matches the shrinkage (0.72 %). Bugs it
     catches: the mirror plane as a no-slip wall (shrinkage 3.4 % off), without its condition
     (the solid leaks across it: solid volume drift 1.4e-3), the volumes not doubled."""
     from mpi4py import MPI
