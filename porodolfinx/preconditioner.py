@@ -308,7 +308,9 @@ class BlockPreconditioner:
         g = model.porosity(mid)
         rate = self.scheme.new_coefficient(model.dt)  # midpoint: 1/dt; BDF2: a0/dt
         theta = self.scheme.new_weight
-        a_f = model.rho_f * g * rate
+        # the water's inertia and any drag -D u_f on it alone (the osculum's plug)
+        a_f = model.rho_f * g * rate + theta * sum(force.fluid_drag(model, mid) for force in model.forces
+                                                   if hasattr(force, "fluid_drag"))
         a_s = model.solid_density(mid) * rate
         kappa = theta * model.friction_coefficient(mid)
         e = theta ** 2 / rate * longitudinal_modulus(model.cfg.model, model.dim) * model.stiffness(mid)

@@ -158,10 +158,13 @@ class OsculumPlug:
         return (inside(geo.body_height - geo.lip_depth, geo.body_height, x[geo.dim - 1])
                 * geo.atrium_footprint(x, UflSteps) * (1 - self.tissue(X)))
 
+    def fluid_drag(self, model, f):
+        """D in the drag -D u_f (a UFL scalar; the block preconditioner's Schur approximation adds it
+        to the water's own coefficient)."""
+        return self.closure * model.friction.coefficient(self.g_tissue) * self.state * self.region(model.label(f))
+
     def densities(self, model, f):
-        drag = (-self.closure * model.friction.coefficient(self.g_tissue) * self.state * self.region(model.label(f))
-                * f.u_f)
-        return drag, 0 * f.u_s
+        return -self.fluid_drag(model, f) * f.u_f, 0 * f.u_s
 
 
 class ChoanocytePump(SlipPump):

@@ -309,6 +309,28 @@ def test_sneeze_with_block_solver_matches_mumps(tmp_path_factory):
         assert np.abs(block - direct).max() <= 1e-7 * np.abs(direct).max(), key
 
 
+def test_block_solver_takes_the_plug_closing(tmp_path_factory):
+    """The coarse 2D sneeze with the full model (the pump, the water's viscosity, k = 1e-12 m^2,
+    the default ring and plug) on the block solver, through the osculum's constriction (the plug
+    closes from 40 to 80 s) into the inflation: it completes at 30.5 Krylov iterations per Newton
+    iteration on average serial, 31.2 on 2 ranks (at most 60 asserted; max 52). Bug it catches:
+    the plug's drag on the water left out of the multiplier's Schur approximation (the water's
+    coefficient a_f): the Krylov solve then stalls at 300 iterations in the closing step, and the
+    run stops at t = 60 s (mean 227 before)."""
+    from porodolfinx.sneeze import run_sneeze
+    from porodolfinx.sneeze_config import SneezeConfig
+
+    protocol = dict(cycles=1, rest_s=40.0, osculum_contraction_s=40.0, inflation_s=100.0)
+    cfg = SneezeConfig().replace(mesh=dict(size_factor=3.0), time=dict(dt=20.0, t_end=120.0),
+                                 output=dict(interval=60.0), material=dict(permeability=1e-12), protocol=protocol,
+                                 solver=dict(linear_solver="block", atol=1e-11, reuse_jacobian=False))
+    path = COMM.bcast(tmp_path_factory.mktemp("plug_block") if COMM.rank == 0 else None, root=0)
+    result = run_sneeze(cfg, path, COMM, progress=False, plots=False)
+    assert result.completed, result.message
+    iterations = result.stepper.linear_iterations
+    assert np.mean(iterations) <= 60, iterations
+
+
 def test_step_after_a_failed_factorisation_factorises_again():
     """After a MUMPS failure (here a 1 MB memory limit set on the factor, INFOG(1) = -19) the
     next step starts from a new factor and reaches the state of a run that never failed (to
