@@ -144,7 +144,7 @@ class OsculumPlug:
     force of the Lagrange-d'Alembert principle (the lips hold the plug; they are at rest on the
     sneeze's time scales), its power -s osculum_closure K_tissue |u_f|^2 <= 0 in
     ``muscle_power``. (As friction against the bath's trace solid the plug dragged that solid
-    out of the opening: 0.25 mm up, the whole lip depth, within 60 s of closing.)"""
+    out of the opening: 0.28 mm up, more than the 0.25 mm lip depth, within 60 s of closing.)"""
 
     def __init__(self, msh, geometry, tissue, state: fem.Constant, closure: float, g_tissue: float):
         self.msh, self.geometry, self.tissue, self.state = msh, geometry, tissue, state

@@ -127,10 +127,9 @@ def test_the_plug_stays_in_the_osculum(tmp_path_factory):
     result = run(cfg, tmp_path_factory, "plug")
     assert result.completed, result.message
     st, geo = result.stepper, cfg.sponge
-    space, dofs = st.collapsed[0]  # the labels' displacement X - x: X_y < y where solid rose
-    owned = space.dofmap.index_map.size_local
-    x = space.tabulate_dof_coordinates()[:owned]
-    vertical = st.w.x.array[np.asarray(dofs)].reshape(-1, geo.dim)[:owned, geo.dim - 1]
+    space = st.collapsed[0][0]
+    x = space.tabulate_dof_coordinates()[: space.dofmap.index_map.size_local]
+    vertical = st.owned_values(0, geo.dim - 1)  # of the labels' displacement X - x: < 0 where solid rose
     opening = ((np.abs(x[:, : geo.dim - 1]) < geo.atrium_half_width).all(axis=1)
                & (np.abs(x[:, geo.dim - 1] - geo.body_height) < geo.lip_depth))
     risen = st.comm.allreduce(float(-vertical[opening].min(initial=0.0)), op=MPI.MAX)
