@@ -65,9 +65,31 @@ def _dof_keys(stepper) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return np.concatenate(indices), np.concatenate(keys), np.concatenate(coords)
 
 
-def _rounded(keys: np.ndarray, coords: np.ndarray, scale: float) -> list[tuple]:
-    grid = np.round(coords / scale * 1e9).astype(np.int64)
-    return [tuple(row) for row in np.column_stack([keys, grid])]
+def match_dofs(saved_keys: np.ndarray, saved_coords: np.ndarray, keys: np.ndarray,
+               coords: np.ndarray) -> np.ndarray:
+    """For each dof (key, coordinates), the index of the saved dof with the same key at the
+    same place, or -1 where there is none.
+
+    "The same place" is nearest within a tolerance of 1e-9 of the mesh's extent, far below the
+    distance between two dofs of one key and far above the round-off (1e-16 relative) by which
+    the coordinates tabulated on another partition differ. Rounding the coordinates to a grid
+    instead fails for a coordinate at a half grid step: a gmsh node at z = 0.3283203125 mm
+    (a binary fraction) rounds up on one partition and down on the other.
+    """
+    from scipy.spatial import cKDTree
+
+    extent = float(np.abs(saved_coords).max()) if saved_coords.size else 0.0
+    extent = extent if extent > 0.0 else 1.0
+    tolerance = 1e-9 * extent
+
+    def points(k, x):  # the key as an extra coordinate, keys 2 extents apart: never confused
+        return np.column_stack([k.astype(float) * 2.0 * extent, x])
+
+    if not len(keys):
+        return np.zeros(0, dtype=np.int64)
+    distance, where = cKDTree(points(saved_keys, saved_coords)).query(points(keys, coords),
+                                                                       distance_upper_bound=tolerance)
+    return np.where(np.isfinite(distance), where, -1).astype(np.int64)
 
 
 def write_checkpoint(outdir, stepper, config_text: str, driver_arrays: dict, driver_scalars: dict) -> Path:
@@ -182,16 +204,12 @@ def restore_checkpoint(outdir, stepper, meta: dict) -> dict:
         with np.load(_files(directory, meta["step"])[0]) as data:
             saved = (data["keys"], data["coords"], data["values"], data["history"], float(data["history_dt"]))
     saved_keys, saved_coords, saved_values, saved_history, history_dt = comm.bcast(saved, root=0)
-    scale = max(1.0, float(np.abs(saved_coords).max()))
-    positions = dict(zip(_rounded(saved_keys, saved_coords, scale), range(len(saved_keys))))
     indices, keys, coords = _dof_keys(stepper)
-    try:
-        where = np.array([positions[key] for key in _rounded(keys, coords, scale)], dtype=np.int64)
-        missing = 0
-    except KeyError:
-        missing = 1
-    if comm.allreduce(missing):
-        raise CheckpointError(f"--restart {outdir}: the checkpoint's dofs do not match this mesh")
+    where = match_dofs(saved_keys, saved_coords, keys, coords)
+    unmatched = comm.allreduce(int(np.count_nonzero(where < 0)))
+    if unmatched:
+        raise CheckpointError(f"--restart {outdir}: the checkpoint's dofs do not match this mesh ({unmatched} of "
+                              f"{meta['global_size']} dofs have none at their place)")
     stepper.history = None
     if history_dt > 0.0:
         stepper.w.x.array[indices] = saved_history[where]

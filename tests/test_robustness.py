@@ -264,6 +264,32 @@ def test_restart_refuses_a_different_run(shared_tmp_path, comm):
         solve_interval(cfg, comm, progress=False, restart=shared_tmp_path / "elsewhere")
 
 
+def test_checkpoint_dofs_match_across_round_off_at_a_half_grid_step():
+    """The restart finds each dof by its field, component and place, although another
+    partition tabulates its coordinates with a different round-off. Guards the bug that refused
+    the 3D sneeze's restart on 2 ranks ("the checkpoint's dofs do not match this mesh"):
+    coordinates rounded to a 1e-9 grid put z = 0.3283203125 mm, a half grid step, in two
+    different cells of the grid one ulp apart. A dof moved by 1e-6 of the extent, or of another
+    component, has no match."""
+    from porodolfinx.checkpoint import match_dofs
+
+    rng = np.random.default_rng(3)
+    half_step = 0.3283203125
+    saved_coords = np.vstack([rng.uniform(-1.0, 1.0, (40, 3)), [[0.176, 0.0, half_step], [0.4, 0.0, half_step]]])
+    saved_keys = np.tile([0, 1], 21)
+    order = rng.permutation(len(saved_keys))
+    coords = saved_coords[order].copy()
+    coords[:, 2] = np.where(np.arange(len(order)) % 2 == 0, np.nextafter(coords[:, 2], np.inf),
+                            np.nextafter(coords[:, 2], -np.inf))
+    assert np.array_equal(match_dofs(saved_keys, saved_coords, saved_keys[order], coords), order)
+    moved = coords.copy()
+    moved[5, 0] += 1e-6
+    other_component = saved_keys[order].copy()
+    other_component[7] = 2
+    assert np.flatnonzero(match_dofs(saved_keys, saved_coords, saved_keys[order], moved) < 0).tolist() == [5]
+    assert np.flatnonzero(match_dofs(saved_keys, saved_coords, other_component, coords) < 0).tolist() == [7]
+
+
 def test_sigint_writes_a_checkpoint_and_the_run_resumes(tmp_path, comm):
     """The console process: SIGINT finishes the step, writes a checkpoint, says how to resume and
     exits 1 without a traceback; the resumed run ends where an uninterrupted one does."""
