@@ -229,6 +229,16 @@ class SpongeGeometry:
             core = core * inside(-w, w, X[i])
         return self.body_indicator(X, ops) * (1 - core)
 
+    def ostia_field_indicators(self, X, ops, fields: int) -> list:
+        """The dermal layer's fields of ostia: ``fields`` bands of equal height, from the top (the
+        apical field: the top surface and the sides' upper band) down to the substrate. Smooth,
+        and a partition of unity (their sum is 1 everywhere: differences of one step at each
+        boundary), so one state for all fields is the whole layer's state."""
+        vertical, h = X[self.dim - 1], self.body_height
+        # above[k]: the indicator of lying above field k's top (boundaries at h (1 - k / fields))
+        above = [0] + [ops.step((vertical - h * (1 - k / fields)) / self.transition) for k in range(1, fields)] + [1]
+        return [above[k + 1] - above[k] for k in range(fields)]
+
     def atrium_footprint(self, X, ops):
         """Smooth indicator of the atrium's horizontal cross-section, at any height (the pump
         acts outside it: in the walls)."""

@@ -104,8 +104,9 @@ class TissueMuscle(FibreMuscle):
 class SpongeValves:
     """The friction field of the tissue and its valves (:class:`porodolfinx.materials.BlendedMaterial`):
     the canals ``canal_factor`` times the tissue's friction (more permeable); where the dermal layer
-    d(X) is, the ostia's state s(t) (0 open, 1 closed) blends that into ``ostia_closure`` times the
-    tissue's friction, canals included (closed ostia close the canals' mouths). It also keeps the
+    d(X) is, the ostia's states s_k(t) (0 open, 1 closed), one per field of ostia F_k(X)
+    (:meth:`geometry.sponge.SpongeGeometry.ostia_field_indicators`), blend that into
+    ``ostia_closure`` times the tissue's friction where d sum_k s_k F_k is, canals included (closed ostia close the canals' mouths). It also keeps the
     osculum tip's state, which :class:`OsculumPlug` follows. The states are constants refreshed by
     :meth:`update`. Friction does no work, so the ostia add no power: closing them raises the
     dissipation."""
@@ -113,16 +114,20 @@ class SpongeValves:
     def __init__(self, msh, geometry, protocol, schedule: SneezeSchedule, time_unit: float, canal_factor: float):
         self.geometry, self.protocol, self.canal_factor = geometry, protocol, canal_factor
         self.schedule, self.time_unit = schedule, time_unit
-        self.ostia = fem.Constant(msh, 0.0)
+        self.ostia = fem.Constant(msh, np.zeros(protocol.ostia_fields))  # one state per field of ostia
         self.osculum = fem.Constant(msh, 0.0)
 
     def update(self, t: float) -> None:
-        self.ostia.value = self.closed(t)
+        self.ostia.value[:] = self.fields_closed(t)
         self.osculum.value = self.osculum_closed(t)
 
+    def fields_closed(self, t: float) -> list[float]:
+        """Each field's state (0 open, 1 closed), the apical one first."""
+        return self.schedule.ostia_fields_closed(t * self.time_unit)
+
     def closed(self, t: float) -> float:
-        """The ostia's state (0 open, 1 closed)."""
-        return self.schedule.ostia_closed(t * self.time_unit)
+        """The ostia's state (0 open, 1 closed): the fields' mean."""
+        return float(np.mean(self.fields_closed(t)))
 
     def osculum_closed(self, t: float) -> float:
         """The osculum tip's state: its ring's tension over the peak tension."""
@@ -132,7 +137,8 @@ class SpongeValves:
     def __call__(self, X):
         geo, p = self.geometry, self.protocol
         canal = geo.canal_indicator(X, UflSteps)
-        closing = self.ostia * geo.dermal_indicator(X, UflSteps)
+        fields = geo.ostia_field_indicators(X, UflSteps, p.ostia_fields)
+        closing = geo.dermal_indicator(X, UflSteps) * sum(self.ostia[k] * field for k, field in enumerate(fields))
         return (1 + (self.canal_factor - 1) * canal) * (1 - closing) + p.ostia_closure * closing
 
 
@@ -322,8 +328,11 @@ class Sneeze(Scenario):
         tensions = [StateValue(f"{group}_tension", lambda st, group=group: self.muscle.tension(group, st.t))
                     for group in ("osculum", "wall")]
         front = StateValue("wall_front", lambda st: self.protocol.wall_front(st.t * self.units.time))
-        ostia = StateValue("ostia_closed", lambda st: self.valves.closed(st.t))
-        return self.diagnostics.state_values() + tensions + [front, ostia]
+        ostia = [StateValue("ostia_closed", lambda st: self.valves.closed(st.t))]
+        if self.cfg.protocol.ostia_fields > 1:
+            ostia += [StateValue(f"ostia_closed_{k + 1}", lambda st, k=k: self.valves.fields_closed(st.t)[k])
+                      for k in range(self.cfg.protocol.ostia_fields)]
+        return self.diagnostics.state_values() + tensions + [front] + ostia
 
     def step_integrals(self):
         return self.diagnostics.step_integrals()
@@ -344,7 +353,7 @@ class Sneeze(Scenario):
         return exports
 
     def columns(self):
-        return sneeze_columns(self.units, self.cfg.sponge.dim, self.cfg.sponge.copies)
+        return sneeze_columns(self.units, self.cfg.sponge.dim, self.cfg.sponge.copies, self.cfg.protocol.ostia_fields)
 
     def describe(self) -> str:
         geo = self.cfg.sponge

@@ -76,7 +76,11 @@ class ProtocolSection:
     wall_wave_speed: of the contraction front along the wall tracts, um/s (observed 0.3-1 in
     peripheral and 1-4 in central canals); front_width: of the front, mm; fibre_width: activation
     width around a fibre, mm; ostia_closure: friction factor of the dermal layer with the ostia
-    closed (1: open); osculum_closure: the drag on the water in the osculum's opening, constricted,
+    closed (1: open); ostia_fields: the dermal layer's fields of ostia, bands by height from the
+    top (field 1: the apical one, the top surface and the upper sides) down, each a valve with its
+    own state; ostia_field_lag_s: field k finishes closing (k - 1) times this before the apical
+    one, which closes just before the contraction (0: all close together, as observed); they reopen
+    together in the recovery; osculum_closure: the drag on the water in the osculum's opening, constricted,
     over the tissue's friction (the tip's sphincter plugs it, :class:`porodolfinx.sneeze.OsculumPlug`;
     0: the ring only narrows it).
 
@@ -96,6 +100,8 @@ class ProtocolSection:
     recovery_s: float = 240.0
     ostia_lead_s: float = 30.0
     ostia_closure: float = 1000.0
+    ostia_fields: int = 3
+    ostia_field_lag_s: float = 0.0
     osculum_closure: float = 100.0
     wall_wave_speed: float = 4.0
     front_width: float = 0.3
@@ -117,6 +123,14 @@ class ProtocolSection:
                  "must be >= 0 (0: the constricted osculum stays open)")
         _require(self.ostia_lead_s <= self.inflation_s, "protocol", "ostia_lead_s", self.ostia_lead_s,
                  f"must be <= inflation_s = {self.inflation_s} (the ostia close during the inflation)")
+        _require(isinstance(self.ostia_fields, int) and self.ostia_fields >= 1, "protocol", "ostia_fields",
+                 self.ostia_fields, "must be an integer >= 1")
+        _require(self.ostia_field_lag_s >= 0, "protocol", "ostia_field_lag_s", self.ostia_field_lag_s, "must be >= 0")
+        earliest = self.ostia_lead_s + (self.ostia_fields - 1) * self.ostia_field_lag_s
+        _require(earliest <= self.inflation_s, "protocol", "ostia_field_lag_s", self.ostia_field_lag_s,
+                 f"must be <= {(self.inflation_s - self.ostia_lead_s) / max(self.ostia_fields - 1, 1):g} = "
+                 "(inflation_s - ostia_lead_s) / (ostia_fields - 1) (the last field starts closing within the "
+                 "inflation)")
 
     @property
     def cycle_s(self) -> float:

@@ -160,12 +160,13 @@ def volume_check(series: dict, protocol) -> VolumeCheck:
                        solid_drift=float(np.abs(solid - solid[0]).max() / solid[0]))
 
 
-def sneeze_columns(units, dim: int, copies: int = 1) -> list[Column]:
+def sneeze_columns(units, dim: int, copies: int = 1, ostia_fields: int = 1) -> list[Column]:
     """The time series of a ``dim``-dimensional sneeze in physical units
     (:class:`porodolfinx.sneeze.Units`; volumes in mm^3, in 2D per mm of depth), with the units
     written to units.json. A model of 1/``copies`` of the bath (mirror planes) reports the
     whole sponge: volumes, energies, powers and the vertical momentum times ``copies``; the
-    horizontal momenta are the modelled part's (the whole body's vanish by symmetry)."""
+    horizontal momenta are the modelled part's (the whole body's vanish by symmetry). With
+    ``ostia_fields`` > 1, one state column per field of ostia besides their mean."""
     momentum = units.density * MM ** 3 * MM / units.time  # kg m/s
     energy = units.stress * MM ** 3 * copies  # J
     vertical = dim - 1
@@ -187,6 +188,9 @@ def sneeze_columns(units, dim: int, copies: int = 1) -> list[Column]:
                 Column("muscle_power", energy / units.time, "W (fibres and pump)"),
                 Column("osculum_tension", 1.0, "tissue modulus"), Column("wall_tension", 1.0, "tissue modulus"),
                 Column("wall_front", 1.0, "mm along the wall tracts from the base"),
-                Column("ostia_closed", 1.0, "0 open, 1 closed"),
-                Column("newton_iterations"), Column("krylov_iterations")]
+                Column("ostia_closed", 1.0, "0 open, 1 closed (the fields' mean)")]
+    if ostia_fields > 1:
+        columns += [Column(f"ostia_closed_{k + 1}", 1.0, "0 open, 1 closed" + (" (the apical field)" if k == 0 else ""))
+                    for k in range(ostia_fields)]
+    columns += [Column("newton_iterations"), Column("krylov_iterations")]
     return columns

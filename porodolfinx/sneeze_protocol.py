@@ -1,8 +1,8 @@
 """The sneeze's time courses (the ``[protocol]`` section), in seconds and mm.
 
 After a rest, each inflation-contraction cycle (Elliott & Leys 2007, J Exp Biol 210:3736) runs:
-the osculum's tip constricts, the pump inflates the sponge against it, the ostia close just
-before the contraction, the wall contracts in a wave from the base towards the osculum while the
+the osculum's tip constricts, the pump inflates the sponge against it, the fields of ostia close
+just before the contraction (together by default, or one after the other), the wall contracts in a wave from the base towards the osculum while the
 osculum reopens, and the recovery relaxes the wall and reopens the ostia. Every level changes by
 a C1 ramp (smoothstep). Tensions are in units of the tissue modulus, every one >= 0.
 """
@@ -64,11 +64,14 @@ class SneezeSchedule:
                    (p.canal_contraction_s - release + p.recovery_s, 0.0)]
         wall = [(p.osculum_contraction_s + p.inflation_s, 0.0), (rise, 1.0), (p.canal_contraction_s - rise, 1.0),
                 (half, 0.0), (half, 0.0)]
-        ostia = [(p.osculum_contraction_s + p.inflation_s - p.ostia_lead_s, 0.0), (p.ostia_lead_s, 1.0),
-                 (p.canal_contraction_s, 1.0), (half, 0.0), (half, 0.0)]
         self._osculum = self._repeat(osculum, p.osculum_amplitude)
         self._wall = self._repeat(wall, p.wall_amplitude)
-        self._ostia = self._repeat(ostia, 1.0)
+        self._ostia = []
+        for field in range(p.ostia_fields):  # field 0 (apical) closes last, just before the contraction
+            lag = field * p.ostia_field_lag_s
+            ostia = [(p.osculum_contraction_s + p.inflation_s - p.ostia_lead_s - lag, 0.0), (p.ostia_lead_s, 1.0),
+                     (p.canal_contraction_s + lag, 1.0), (half, 0.0), (half, 0.0)]
+            self._ostia.append(self._repeat(ostia, 1.0))
 
     def _repeat(self, segments, scale: float):
         """The cycle's (duration, level) segments, after the rest, ``cycles`` times."""
@@ -86,9 +89,13 @@ class SneezeSchedule:
         """The wall's amplitude; the front (:meth:`wall_front`) says where along the tracts it acts."""
         return self._wall(t)
 
-    def ostia_closed(self, t: float) -> float:
-        """The ostia's state: 0 open, 1 closed."""
-        return self._ostia(t)
+    def ostia_closed(self, t: float, field: int = 0) -> float:
+        """The state of the ostia of ``field`` (0: the apical one): 0 open, 1 closed."""
+        return self._ostia[field](t)
+
+    def ostia_fields_closed(self, t: float) -> list[float]:
+        """Every field's state, the apical one first."""
+        return [course(t) for course in self._ostia]
 
     def current_cycle(self, t: float) -> int | None:
         """Index of the cycle under way at t (the last one after the end), None during the rest."""

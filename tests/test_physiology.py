@@ -92,3 +92,65 @@ def test_sponge_fields_describe_the_body():
     assert value["dermal"]["skin"] > 0.7 and value["dermal"]["lining"] < 0.01 and value["dermal"]["wall"] < 0.01
     assert value["canal"]["canal"] > 0.9 and value["canal"]["wall"] < 0.01
     assert value["body"]["canal"] > 0.99  # the canals are tissue, more permeable: the wall holds together
+
+
+def test_fields_of_ostia_close_one_after_the_other_and_reopen_together():
+    """With a lag, field k (0: apical) finishes closing k lags before the contraction and starts
+    ``ostia_lead_s`` earlier; all are closed when the wall contracts and reopen together in the
+    recovery. Without a lag (the default: together, as observed) every field follows one course.
+    Bugs it catches: a lag that delays the lower fields into the contraction (the sign), a field
+    that reopens early (the lag left in its closed span's end)."""
+    p = ProtocolSection(ostia_fields=3, ostia_field_lag_s=40.0)
+    schedule = SneezeSchedule(p)
+    for c in schedule.cycles:
+        assert schedule.ostia_fields_closed(c.contraction) == pytest.approx([1.0, 1.0, 1.0])
+        for k in range(3):
+            done = c.contraction - k * p.ostia_field_lag_s
+            assert schedule.ostia_closed(done, k) == pytest.approx(1.0)
+            assert schedule.ostia_closed(done - p.ostia_lead_s, k) == pytest.approx(0.0, abs=1e-12)
+        for t in np.linspace(c.recovery, c.end, 9):
+            states = schedule.ostia_fields_closed(t)
+            assert states == pytest.approx([states[0]] * 3, abs=1e-12)
+    together = SneezeSchedule(ProtocolSection(ostia_fields=3))
+    for t in np.linspace(0.0, p.duration, 601):
+        states = together.ostia_fields_closed(t)
+        assert states == pytest.approx([states[0]] * 3, abs=0) and together.ostia_closed(t) == states[0]
+    with pytest.raises(ValueError, match=r"\[protocol\] ostia_field_lag_s = 100.0: must be <= "):
+        ProtocolSection(ostia_fields=3, ostia_field_lag_s=100.0)
+
+
+def test_fields_of_ostia_partition_the_dermis_and_each_valve_acts_on_its_own(comm):
+    """The fields are bands by height that sum to 1 (so equal states act as one valve), the apical
+    one on the top surface; and the friction of the closed ostia sits in the closed field only:
+    at a time when the middle one of three fields is closed and the others open, the dermis's
+    friction in excess of the open tissue's is ``ostia_closure`` - 1 times the middle field's
+    dermal measure, and in the other fields only what their smooth edges share with it. Bugs it
+    catches: every field driven by the apical state (the Constant's index), fields that overlap
+    or leave gaps."""
+    from porodolfinx.sneeze import SpongeValves, UflSteps
+
+    geo = SpongeGeometry(ostia=0)
+    X = np.random.default_rng(0).uniform([-1.5, -0.5], [1.5, 3.0], (400, 2)).T
+    fields = geo.ostia_field_indicators(X, NumpySteps, 3)
+    assert np.allclose(sum(fields), 1.0, atol=1e-14)
+    top, base = np.array([[0.5], [geo.body_height]]), np.array([[0.9], [0.1]])
+    assert geo.ostia_field_indicators(top, NumpySteps, 3)[0][0] > 0.99
+    assert geo.ostia_field_indicators(base, NumpySteps, 3)[2][0] > 0.99
+
+    p = ProtocolSection(ostia_fields=3, ostia_field_lag_s=40.0)
+    msh = mesh.create_rectangle(comm, [np.array([-1.5, 0.0]), np.array([1.5, 3.0])], [150, 150],
+                                mesh.CellType.triangle)
+    valves = SpongeValves(msh, geo, p, SneezeSchedule(p), time_unit=1.0, canal_factor=1.0)
+    x = ufl.SpatialCoordinate(msh)
+    dermal = geo.dermal_indicator(x, UflSteps)
+    indicators = geo.ostia_field_indicators(x, UflSteps, 3)
+    dx = ufl.dx(metadata={"quadrature_degree": 6})
+
+    def total(form):
+        return comm.allreduce(fem.assemble_scalar(fem.form(form)), op=MPI.SUM)
+
+    valves.ostia.value[:] = [0.0, 1.0, 0.0]  # only the middle field closed
+    excess = [total((valves(x) - 1) * dermal * field * dx) for field in indicators]
+    closure = p.ostia_closure - 1
+    assert excess[1] == pytest.approx(closure * total(dermal ** 2 * indicators[1] ** 2 * dx), rel=1e-10)
+    assert excess[0] < 0.05 * excess[1] and excess[2] < 0.05 * excess[1], excess
