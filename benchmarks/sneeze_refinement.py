@@ -6,7 +6,8 @@ label map up to quadrature), the mismatch between the water that left the body (
 integral of the seepage flux -int g (u_f - u_s) . grad chi(X)) and the decrease of the
 sponge volume at the end of the canal contraction, the net outflow through the open top
 (zero for an incompressible mixture in a fixed box: exactly for the consistent flux, at first
-order in h for the surface integral), and run times.
+order in h for the surface integral), the cycle's inflation and contraction (sponge volume,
+mm^2 per mm depth) and peak excurrent speed (um/s), and run times.
 
     mpirun -n 2 /usr/bin/python3 benchmarks/sneeze_refinement.py [--factors 3 2 1.4 1] [--output FILE.json]
 """
@@ -24,6 +25,7 @@ from porodolfinx.io import write_text
 from porodolfinx.sneeze import run_sneeze
 from porodolfinx.sneeze_config import SneezeConfig
 from porodolfinx.sneeze_diagnostics import volume_check
+from porodolfinx.sneeze_summary import cycle_outcomes
 
 
 def level(factor: float, comm) -> dict:
@@ -34,6 +36,7 @@ def level(factor: float, comm) -> dict:
         result = run_sneeze(cfg, path, comm, progress=False, plots=False)
     s = result.series
     check = volume_check(s, cfg.protocol)
+    (cycle,) = cycle_outcomes(s, cfg.protocol, (2 * cfg.sponge.atrium_half_width) ** (cfg.sponge.dim - 1))
     shrink = check.shrinkage
     return dict(size_factor=factor, completed=result.completed, steps=result.steps, ranks=comm.size,
                 wall_s=round(result.wall_time, 1), solid_volume_drift=check.solid_drift,
@@ -41,7 +44,8 @@ def level(factor: float, comm) -> dict:
                 shrink_at_canal_end=shrink, water_left_at_canal_end=check.water_left, mismatch=abs(check.mismatch),
                 max_abs_outflow_over_shrink=float(np.abs(s["outflow_volume"]).max() / shrink),
                 max_abs_surface_outflow_over_shrink=float(np.abs(s["outflow_surface_volume"]).max() / shrink),
-                max_abs_osculum_over_shrink=float(np.abs(s["expelled_volume"]).max() / shrink))
+                inflation=cycle["inflation_volume_increase"], contraction_decrease=cycle["contraction_volume_decrease"],
+                jet_speed_um_s=cycle["peak_excurrent_speed_um_s"])
 
 
 def main():
@@ -56,13 +60,16 @@ def main():
         if comm.rank == 0:
             print(json.dumps(records[-1]), flush=True)
     if comm.rank == 0:
-        meta = dict(machine=platform.node(), processor=platform.processor(), ranks=comm.size,
+        meta = dict(machine=f"{platform.node()} ({platform.machine()})", ranks=comm.size,
                     command="mpirun -n 2 /usr/bin/python3 benchmarks/sneeze_refinement.py")
         write_text(args.output, json.dumps(dict(meta=meta, records=records), indent=1) + "\n")
         keys = ["size_factor", "wall_s", "solid_volume_drift", "tissue_solid_drift", "shrink_at_canal_end",
                 "water_left_at_canal_end", "mismatch", "max_abs_outflow_over_shrink", "max_abs_surface_outflow_over_shrink",
-                "max_abs_osculum_over_shrink"]
-        lines = ["| " + " | ".join(keys) + " |", "|" + "---|" * len(keys)]
+                "inflation", "contraction_decrease", "jet_speed_um_s"]
+        lines = [f"Machine: {meta['machine']}, {comm.size} rank(s). Command: "
+                 f"`{meta['command']}`. The 2D sneeze's default configuration, dt = 20 s, its first cycle "
+                 "(1140 s); volumes at the end of the canal contraction (mm^2 per mm depth).", "",
+                 "| " + " | ".join(keys) + " |", "|" + "---|" * len(keys)]
         lines += ["| " + " | ".join(f"{r[k]:.3g}" if isinstance(r[k], float) else str(r[k]) for k in keys) + " |"
                   for r in records]
         write_text(args.output.with_suffix(".md"), "\n".join(lines) + "\n")

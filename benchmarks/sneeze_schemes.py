@@ -49,25 +49,31 @@ def run(size_factor: float, dt: float, scheme: str) -> dict:
         start = time.perf_counter()
         result = run_sneeze(cfg, COMM.bcast(out), COMM, progress=False, plots=False)
         wall = time.perf_counter() - start
-    if not result.completed:
-        raise RuntimeError(result.message)
+    record = dict(scheme=scheme, dt=dt, size_factor=size_factor, completed=result.completed,
+                  newton_mean=float(np.mean(result.newton_per_step)), wall_s=wall)
+    if not result.completed:  # a failure is a result: the table says where and why
+        return dict(record, message=result.message.split(";")[0])
     check = volume_check(result.series, cfg.protocol)
-    return dict(scheme=scheme, dt=dt, size_factor=size_factor, shrinkage=check.shrinkage, mismatch=check.mismatch,
-                solid_drift=check.solid_drift,
-                expelled=float(result.series["expelled_volume"][check.index]), newton_mean=float(np.mean(result.newton_per_step)),
-                wall_s=wall)
+    return dict(record, shrinkage=check.shrinkage, mismatch=check.mismatch, solid_drift=check.solid_drift,
+                expelled=float(result.series["expelled_volume"][check.index]))
 
 
 def markdown(records: list[dict], meta: dict) -> str:
     lines = [f"Machine: {meta['machine']}, {meta['ranks']} rank(s). Command: `{meta['command']}`.", "",
-             "Coarse 2D sneeze, the whole protocol. Over the first wall contraction: (water that left the "
-             "tissue - its shrinkage) / shrinkage, the shrinkage (mm^2 per mm depth), "
-             "the solid volume drift, Newton iterations per step, wall time.", "",
-             "| scheme | dt (s) | mismatch | shrinkage | solid drift | Newton / step | wall s |",
-             "|---|---|---|---|---|---|---|"]
+             f"2D sneeze at size factor {records[0]['size_factor']:g}, the default configuration's first cycle "
+             "(rest and one inflation-contraction cycle, 1140 s). At the end of the canal contraction: (water "
+             "that left the body - the sponge's shrinkage) / shrinkage, the shrinkage and the volume expelled "
+             "through the osculum so far (mm^2 per mm depth), the solid volume drift, Newton iterations per "
+             "step, wall time.", "",
+             "| scheme | dt (s) | mismatch | shrinkage | expelled | solid drift | Newton / step | wall s |",
+             "|---|---|---|---|---|---|---|---|"]
     for r in records:
-        lines.append(f"| {r['scheme']} | {r['dt']:g} | {r['mismatch']:+.3e} | "
-                     f"{r['shrinkage']:.5f} | {r['solid_drift']:.1e} | {r['newton_mean']:.1f} | {r['wall_s']:.0f} |")
+        if not r["completed"]:
+            lines.append(f"| {r['scheme']} | {r['dt']:g} | {r['message']} | | | | {r['newton_mean']:.1f} | "
+                         f"{r['wall_s']:.0f} |")
+            continue
+        lines.append(f"| {r['scheme']} | {r['dt']:g} | {r['mismatch']:+.3e} | {r['shrinkage']:.5f} | "
+                     f"{r['expelled']:.5f} | {r['solid_drift']:.1e} | {r['newton_mean']:.1f} | {r['wall_s']:.0f} |")
     return "\n".join(lines) + "\n"
 
 
@@ -86,8 +92,8 @@ def main():
             records.append(run(args.size_factor, dt, scheme))
             if COMM.rank == 0:
                 r = records[-1]
-                print(f"{scheme} dt {dt:g}: mismatch {r['mismatch']:+.3e} "
-                      f"({r['wall_s']:.0f} s)", flush=True)
+                outcome = f"mismatch {r['mismatch']:+.3e}" if r["completed"] else r["message"]
+                print(f"{scheme} dt {dt:g}: {outcome} ({r['wall_s']:.0f} s)", flush=True)
                 write_text(args.output, json.dumps({"meta": meta, "records": records}, indent=1) + "\n")
                 write_text(args.output.with_suffix(".md"), markdown(records, meta))
 
