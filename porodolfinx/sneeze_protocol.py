@@ -42,6 +42,7 @@ class CycleTimes:
     contraction: float
     recovery: float
     end: float
+    reopened: float  # the osculum has reopened (its ring released) within the contraction
 
 
 class SneezeSchedule:
@@ -51,14 +52,15 @@ class SneezeSchedule:
         self.p = p = protocol
         self.cycles = []
         t = p.rest_s
+        release = min(p.osculum_contraction_s, p.canal_contraction_s)
         for _ in range(p.cycles):
             inflation = t + p.osculum_contraction_s
             contraction = inflation + p.inflation_s
             recovery = contraction + p.canal_contraction_s
-            self.cycles.append(CycleTimes(t, inflation, contraction, recovery, recovery + p.recovery_s))
+            self.cycles.append(CycleTimes(t, inflation, contraction, recovery, recovery + p.recovery_s,
+                                          contraction + release))
             t = recovery + p.recovery_s
         half = 0.5 * p.recovery_s
-        release = min(p.osculum_contraction_s, p.canal_contraction_s)
         rise = WALL_RAMP_FRACTION * p.canal_contraction_s
         osculum = [(p.osculum_contraction_s, 1.0), (p.inflation_s, 1.0), (release, 0.0),
                    (p.canal_contraction_s - release + p.recovery_s, 0.0)]

@@ -95,8 +95,8 @@ def resting_flow(series: dict, protocol) -> dict | None:
 class FrontSampler(Export):
     """The tissue's compression rate -div u_s (1/s) along the first modelled wall tract at every
     output, sampled at :data:`FRONT_SAMPLES` labels of it, and the front's arrival times: at each
-    point the time of the largest rate in each cycle's contraction (collective; rank 0 keeps the
-    samples)."""
+    point the time of the largest rate in each cycle's contraction after the osculum's reopening
+    (collective; rank 0 keeps the samples)."""
 
     def __init__(self, scenario):
         self.scenario = scenario
@@ -163,7 +163,9 @@ class FrontSampler(Export):
         results = []
         lo, hi = (int(f * (FRONT_SAMPLES - 1)) for f in FRONT_FIT_RANGE)
         for k, c in enumerate(SneezeSchedule(protocol).cycles):
-            rows = _window(t, c.contraction, c.recovery)
+            # after the osculum's reopening: the inflated sponge's release through the jet
+            # compresses the whole tract at once (pump on: the largest rate at every point)
+            rows = _window(t, c.reopened + 1e-6, c.recovery)
             record = {"cycle": k + 1, "prescribed_um_s": protocol.wall_wave_speed}
             if rows.size >= 3:
                 window = rates[rows][:, lo:hi + 1]
@@ -171,7 +173,9 @@ class FrontSampler(Export):
                 peak = np.nanmax(window, axis=0)
                 clear = peak >= FRONT_PEAK_FRACTION * np.nanmedian(peak)
                 record["fitted_points"] = int(clear.sum())
-                if clear.sum() >= 3:
+                # a slope needs arrivals at 3 different outputs (a front that crosses the fitted
+                # range between two outputs has none: the output interval is too coarse)
+                if np.unique(arrival[clear]).size >= 3:
                     slope = np.polyfit(arrival[clear], self.arclength[lo:hi + 1][clear], 1)[0]  # mm/s
                     record["measured_um_s"] = float(1e3 * slope)
             results.append(record)

@@ -154,3 +154,27 @@ def test_fields_of_ostia_partition_the_dermis_and_each_valve_acts_on_its_own(com
     closure = p.ostia_closure - 1
     assert excess[1] == pytest.approx(closure * total(dermal ** 2 * indicators[1] ** 2 * dx), rel=1e-10)
     assert excess[0] < 0.05 * excess[1] and excess[2] < 0.05 * excess[1], excess
+
+
+def test_front_speed_is_fitted_after_the_osculum_reopens():
+    """The contraction front's measured speed comes from the arrival of each point's largest
+    compression rate. With the pump on, the inflated sponge's release through the reopening
+    osculum compresses the whole tract at once, more strongly than the front (the coarse 2D
+    sneeze at dt = 2.5 s: 3.8e-3 against 1.4e-3 1/s; in 3D the fit gave -1.0 um/s for 4).
+    Synthetic rates: a Gaussian front at the prescribed speed plus a 3 times larger uniform
+    pulse while the osculum reopens; the fit recovers the speed to 2 %. Bug it catches: the window
+    starting at the contraction (the pulse's time everywhere: no fit)."""
+    from porodolfinx.sneeze_summary import FRONT_SAMPLES, FrontSampler
+
+    p = ProtocolSection(cycles=1)
+    c = SneezeSchedule(p).cycles[0]
+    assert c.reopened == pytest.approx(c.contraction + min(p.osculum_contraction_s, p.canal_contraction_s))
+    sampler = FrontSampler.__new__(FrontSampler)  # its samples only: no mesh
+    sampler.arclength = np.linspace(0.0, 2.0, FRONT_SAMPLES)
+    t = np.arange(0.0, p.duration + 1e-9, 10.0)
+    front = -0.5 + p.wall_wave_speed * 1e-3 * np.clip(t - c.contraction, 0.0, None)  # mm along the tract
+    rates = np.exp(-((sampler.arclength[None, :] - front[:, None]) / 0.15) ** 2) * (t[:, None] >= c.contraction)
+    rates = rates + 3.0 * ((t >= c.contraction) & (t <= c.reopened))[:, None]  # the release while it reopens
+    sampler.times, sampler.rates = list(t), list(rates)
+    (record,) = sampler.front_speeds(p)
+    assert record["measured_um_s"] == pytest.approx(p.wall_wave_speed, rel=0.02), record
