@@ -12,7 +12,9 @@ and records cells, cells across the wall, unknowns, ranks, steps, Newton and Kry
 max), assembly and linear-solve seconds per step, set-up and wall time, peak RSS per rank
 and summed, and the volume checks: the solid volume's relative drift and the water that
 left the body (seepage flux) against the shrinkage of the sponge at the end of the canal
-contraction (volumes of the whole sponge: four times the quarter's). Writes FILE.json and
+contraction (volumes of the whole sponge: four times the quarter's); and the cycle's outcomes
+of sneeze_summary.json: the inflation, the contraction's decrease, its share out through the
+osculum, the contraction front's measured speed (prescribed: 4 um/s). Writes FILE.json and
 FILE.md (default benchmarks/results/sneeze_3d.*).
 """
 
@@ -48,6 +50,9 @@ def run(factor: float, comm) -> dict:
         path = comm.bcast(tmp if comm.rank == 0 else None)
         scenario = Sneeze(cfg, plots=False)
         result = Driver(scenario, comm, outdir=path, progress=comm.rank == 0).run()
+        written = Path(path) / "sneeze_summary.json"
+        summary = json.loads(written.read_text()) if comm.rank == 0 and written.is_file() else {"cycles": []}
+    cycle = (comm.bcast(summary)["cycles"] or [{}])[0]
     st = result.stepper
     msh = st.msh
     steps = max(result.steps, 1)
@@ -69,7 +74,11 @@ def run(factor: float, comm) -> dict:
                 peak_rss_mb_per_rank=comm.allreduce(rss, op=MPI.MAX), peak_rss_mb_sum=comm.allreduce(rss),
                 preconditioner_setups=st.preconditioner_updates, jacobians=st.jacobian_updates,
                 solid_volume_drift=check.solid_drift, shrinkage_mm3=check.shrinkage,
-                water_left_mm3=check.water_left, water_left_vs_shrinkage=check.mismatch)
+                water_left_mm3=check.water_left, water_left_vs_shrinkage=check.mismatch,
+                inflation_mm3=cycle.get("inflation_volume_increase", np.nan),
+                contraction_decrease_mm3=cycle.get("contraction_volume_decrease", np.nan),
+                osculum_share=cycle.get("osculum_share", np.nan),
+                front_um_s=(cycle.get("front_speed") or {}).get("measured_um_s", np.nan))
 
 
 COLUMNS = [("size_factor", "size factor", "{:g}"), ("cells", "cells", "{}"),
@@ -80,7 +89,9 @@ COLUMNS = [("size_factor", "size factor", "{:g}"), ("cells", "cells", "{}"),
            ("assembly_s_per_step", "assembly s/step", "{:.1f}"), ("linear_s_per_step", "linear s/step", "{:.1f}"),
            ("setup_s", "set-up s", "{:.0f}"), ("wall_s", "wall s", "{:.0f}"),
            ("peak_rss_mb_per_rank", "peak RSS MB/rank", "{:.0f}"), ("peak_rss_mb_sum", "summed", "{:.0f}"),
-           ("solid_volume_drift", "solid drift", "{:.1e}"), ("water_left_vs_shrinkage", "water left vs shrinkage", "{:+.1%}")]
+           ("solid_volume_drift", "solid drift", "{:.1e}"), ("water_left_vs_shrinkage", "water left vs shrinkage", "{:+.1%}"),
+           ("inflation_mm3", "inflation mm^3", "{:+.4f}"), ("contraction_decrease_mm3", "contraction decrease mm^3", "{:.4f}"),
+           ("osculum_share", "out through the osculum", "{:.1%}"), ("front_um_s", "front um/s", "{:.2f}")]
 
 
 def render(records: list[dict], meta: dict) -> str:
