@@ -178,6 +178,38 @@ def test_newton_stops_when_it_diverges(comm, monkeypatch):
     assert np.array_equal(stepper.w.x.array, start)
 
 
+def test_a_kept_jacobian_update_that_makes_things_worse_is_undone(comm, monkeypatch):
+    """With ``reuse_jacobian`` a step starts from the Jacobian kept from the last one. If that
+    update raises the residual (a valve moved, the state ran away from the kept Jacobian),
+    Newton undoes it and continues with a fresh Jacobian. Here the first kept update of the
+    second step is made 1e7 times too large (injected): the step still converges, to the
+    unperturbed run's state, with a fresh Jacobian. Bug it catches: the undo left out (the
+    perturbed iterate stays, its residual has grown a million-fold: "Newton diverged")."""
+    cfg = Config().replace(model=dict(kind="doubly_incompressible"), muscle=dict(kind="travelling", S0=0.3, U=1.0),
+                           domain=dict(cells=32), time=dict(t_end=0.4, dt=0.2), solver=dict(reuse_jacobian=True))
+    reference = interval_stepper(cfg, comm)
+    stepper = interval_stepper(cfg, comm)
+    for st in (reference, stepper):
+        st.step()
+    reference.step()
+    solve = stepper._linear_solve
+    jacobians = stepper.jacobian_updates
+    spoiled = []
+
+    def spoil_first_kept_update(it):
+        iterations = solve(it)
+        if not spoiled and stepper.jacobian_updates == jacobians:  # no new Jacobian: the kept one
+            stepper.dx_vec.scale(1e7)
+            spoiled.append(it)
+        return iterations
+
+    monkeypatch.setattr(stepper, "_linear_solve", spoil_first_kept_update)
+    stepper.step()
+    assert spoiled == [0] and stepper.jacobian_updates > jacobians
+    scale = np.abs(reference.w.x.array).max()
+    assert np.abs(stepper.w.x.array - reference.w.x.array).max() <= 1e-9 * scale
+
+
 @pytest.mark.parametrize("scheme", ["midpoint", "bdf2"])
 def test_a_failed_step_is_retried_in_substeps(scheme, comm, monkeypatch):
     """A fixed step that fails is retried from its start as substeps (dt/2, dt/2) ending at the
