@@ -106,8 +106,9 @@ class SpongeValves:
     the canals ``canal_factor`` times the tissue's friction (more permeable); where the dermal layer
     d(X) is, the ostia's states s_k(t) (0 open, 1 closed), one per field of ostia F_k(X)
     (:meth:`geometry.sponge.SpongeGeometry.ostia_field_indicators`), blend that into
-    ``ostia_closure`` times the tissue's friction where d sum_k s_k F_k is, canals included (closed ostia close the canals' mouths). It also keeps the
-    osculum tip's state, which :class:`OsculumPlug` follows. The states are constants refreshed by
+    ``ostia_closure`` times the tissue's friction where d sum_k s_k F_k is, canals included
+    (closed ostia close the canals' mouths). It also keeps the osculum tip's state, which
+    :class:`OsculumPlug` follows. The states are constants refreshed by
     :meth:`update`. Friction does no work, so the ostia add no power: closing them raises the
     dissipation."""
 

@@ -80,8 +80,8 @@ class ProtocolSection:
     top (field 1: the apical one, the top surface and the upper sides) down, each a valve with its
     own state; ostia_field_lag_s: field k finishes closing (k - 1) times this before the apical
     one, which closes just before the contraction (0: all close together, as observed); they reopen
-    together in the recovery; osculum_closure: the drag on the water in the osculum's opening, constricted,
-    over the tissue's friction (the tip's sphincter plugs it, :class:`porodolfinx.sneeze.OsculumPlug`;
+    together in the recovery; osculum_closure: the drag on the water in the osculum's opening,
+    constricted, over the tissue's friction (the tip's sphincter plugs it, :class:`porodolfinx.sneeze.OsculumPlug`;
     0: the ring only narrows it).
 
     The ring is soft (0.05): its squeeze otherwise shrinks the sponge against the pump's

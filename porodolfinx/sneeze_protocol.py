@@ -2,8 +2,9 @@
 
 After a rest, each inflation-contraction cycle (Elliott & Leys 2007, J Exp Biol 210:3736) runs:
 the osculum's tip constricts, the pump inflates the sponge against it, the fields of ostia close
-just before the contraction (together by default, or one after the other), the wall contracts in a wave from the base towards the osculum while the
-osculum reopens, and the recovery relaxes the wall and reopens the ostia. Every level changes by
+just before the contraction (together by default, or one after the other), the wall contracts
+in a wave from the base towards the osculum while the osculum reopens, and the recovery relaxes
+the wall and reopens the ostia. Every level changes by
 a C1 ramp (smoothstep). Tensions are in units of the tissue modulus, every one >= 0.
 """
 
