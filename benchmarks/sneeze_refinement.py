@@ -36,7 +36,7 @@ def level(factor: float, comm) -> dict:
         result = run_sneeze(cfg, path, comm, progress=False, plots=False)
     s = result.series
     check = volume_check(s, cfg.protocol)
-    (cycle,) = cycle_outcomes(s, cfg.protocol, (2 * cfg.sponge.atrium_half_width) ** (cfg.sponge.dim - 1))
+    (cycle,) = cycle_outcomes(s, cfg.protocol, cfg.sponge.opening_area)
     shrink = check.shrinkage
     return dict(size_factor=factor, completed=result.completed, steps=result.steps, ranks=comm.size,
                 wall_s=round(result.wall_time, 1), solid_volume_drift=check.solid_drift,

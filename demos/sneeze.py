@@ -86,7 +86,7 @@ series = result.series
 
 assert result.completed, result.message
 check = volume_check(series, cfg.protocol)  # over the first wall contraction
-cycles = cycle_outcomes(series, cfg.protocol, (2 * cfg.sponge.atrium_half_width) ** (cfg.sponge.dim - 1))
+cycles = cycle_outcomes(series, cfg.protocol, cfg.sponge.opening_area)
 if MPI.COMM_WORLD.rank == 0:
     for c in cycles:
         print(f"cycle {c['cycle']}: sponge volume {c['inflation_volume_increase']:+.4f} mm^2 (per mm depth) while "

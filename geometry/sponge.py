@@ -156,6 +156,12 @@ class SpongeGeometry:
         return (w ** (d - 1) * self.body_height - a ** (d - 1) * atrium_depth) / self.copies
 
     @property
+    def opening_area(self) -> float:
+        """CAD area (2D: width) of the osculum's opening, the atrium's cross-section at the top,
+        of the whole sponge (the osculum's volumes are reported for the whole sponge)."""
+        return (2 * self.atrium_half_width) ** (self.dim - 1)
+
+    @property
     def enclosed_volume(self) -> float:
         """CAD volume (area) inside the body's outer surface, atrium included (of the modelled part)."""
         return self.body_width ** (self.dim - 1) * self.body_height / self.copies

@@ -120,8 +120,8 @@ DEFAULT_3D = {"sponge": {"mirror": True, "body_layer": 0.1, "body_grading": 1.0,
                          "h_bath": 1.0, "h_surface": 0.15},
               # the 3D numbers (README, benchmarks/results/sneeze_3d.md) were measured without the
               # water's viscosity, the pump and the osculum's plug. The block solver runs them now (the
-              # Schur part's viscous and plug terms: one cycle at size factor 3 in 6 min), but there
-              # the contraction front's fit fails and the default mesh is unmeasured.
+              # Schur part's viscous and plug terms: one cycle at size factor 3 in 6 min, the front
+              # 4.22 um/s for 4.0), but the default mesh is unmeasured with them.
               # The ring keeps the earlier default tension (0.2) they were measured with.
               # Without the pump the tight tissue (which lets the pump inflate the 2D sponge) only
               # slows the drainage: the 3D run keeps the permeability it was measured at

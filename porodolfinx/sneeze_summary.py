@@ -185,10 +185,9 @@ class FrontSampler(Export):
 def write_summary(path: Path, series: dict, cfg, sampler: FrontSampler | None) -> Path:
     """``sneeze_summary.json`` (rank 0)."""
     geo = cfg.sponge
-    opening = (2 * geo.atrium_half_width) ** (geo.dim - 1)  # mm (2D: per mm of depth) or mm^2
     summary = {"dim": geo.dim, "pump": cfg.pump.enabled, "units": "mm^3 (2D: mm^2 per mm of depth), s, um/s",
                "resting_flow": resting_flow(series, cfg.protocol) if cfg.pump.enabled else None,
-               "cycles": cycle_outcomes(series, cfg.protocol, opening)}
+               "cycles": cycle_outcomes(series, cfg.protocol, geo.opening_area)}
     if sampler is not None:
         for record, front in zip(summary["cycles"], sampler.front_speeds(cfg.protocol)):
             record["front_speed"] = front

@@ -24,11 +24,6 @@ REFERENCE = REPO / "tests" / "data" / "sneeze_coarse.npz"  # regenerate: /usr/bi
 PINNED = ("expelled_volume", "sponge_volume", "tissue_volume", "E", "water_left_tissue", "dermal_outflow")
 
 
-def opening(cfg) -> float:
-    geo = cfg.sponge
-    return (2 * geo.atrium_half_width) ** (geo.dim - 1)
-
-
 def run(cfg, tmp_path_factory, name: str, **kwargs):
     from mpi4py import MPI
 
@@ -57,7 +52,7 @@ def test_contraction_expels_water_through_the_osculum(coarse):
     moves down with the shortening body (19.3 %)."""
     s = coarse.series
     assert coarse.completed, coarse.message
-    (cycle,) = cycle_outcomes(s, COARSE.protocol, opening(COARSE))
+    (cycle,) = cycle_outcomes(s, COARSE.protocol, COARSE.sponge.opening_area)
     assert cycle["contraction_volume_decrease"] > 0.04 * s["sponge_volume"][0]
     assert cycle["osculum_share"] >= 0.8, cycle
     out = cycle["osculum_outflow"] + cycle["dermal_outflow"]
@@ -106,8 +101,8 @@ def test_pump_drives_a_resting_flow_and_inflates_against_the_closed_osculum(pump
     s, off = pumping.series, coarse.series
     rest = resting_flow(s, COARSE.protocol)
     assert rest["osculum_flux"] > 0 and rest["body_volumes_per_hour"] > 10, rest
-    (on_cycle,) = cycle_outcomes(s, COARSE.protocol, opening(COARSE))
-    (off_cycle,) = cycle_outcomes(off, COARSE.protocol, opening(COARSE))
+    (on_cycle,) = cycle_outcomes(s, COARSE.protocol, COARSE.sponge.opening_area)
+    (off_cycle,) = cycle_outcomes(off, COARSE.protocol, COARSE.sponge.opening_area)
     assert on_cycle["inflation_volume_increase"] > 0.04 * s["sponge_volume"][0], on_cycle
     assert off_cycle["inflation_volume_increase"] < 0, off_cycle
     assert min(s["osculum_tension"].min(), s["wall_tension"].min()) >= 0
