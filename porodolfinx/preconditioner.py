@@ -38,6 +38,21 @@ BoomerAMG coarsens each of the 2d components separately (``num_functions``); the
 off-diagonal blocks of the triangular sweep are the Jacobian's own
 (``pc_fieldsplit_off_diag_use_amat``: P itself is block diagonal).
 
+Friction transform (``fieldsplit_velocity_friction_transform``, on by default): a per-component
+AMG coarsens u_f and u_s apart, so its coarse space moves u_s against a fixed u_f and
+meets the friction K even for the common motion u_f = u_s, which the friction does not
+resist. With A = [[F + K, -K], [-K, S + K]] (F: the water's inertia and viscosity, S: the
+matrix's inertia and elasticity) and u_f = w + beta u_s, the transformed block
+T^T A T is [[F + K, F], [F, F + S]] where beta = 1: the solid block then carries the
+mixture's inertia and elasticity, not the friction. beta = K / (F + K) node by node (from
+the diagonal entries), so free water (K = 0) keeps its variables (there the viscous F would
+couple w and u_s). Coarse 2D pumping sneeze, 2 ranks, ostia closed (friction 1000 times
+the tissue's): 64 instead of 121 Krylov iterations per Newton iteration (exact velocity
+solves, serial: 31), open 28 as before (benchmarks/results/friction_transform.md). In the
+coarse 3D sneeze (1.5 cells across the wall) 137 instead of 142 with the ostia closed; with
+exact velocity solves the closed steps still take 90-140 there, so in 3D the other splits
+share the cost (issue 13).
+
 P and the screened Schur part are assembled on the Jacobian's pattern cut to their field
 blocks (:func:`field_blocks_matrix`): a mixed-space form inserts its whole element matrix
 (124 x 124 entries per P2/P1 tetrahedron), and the zero blocks cost as much as the rest.
@@ -93,6 +108,10 @@ def block_options(newton_atol: float, dim: int, rtol: float = 1e-8) -> dict[str,
     options["fieldsplit_velocity_ksp_type"] = "preonly"
     options["fieldsplit_velocity_nodal_ksp_type"] = "preonly"
     options.update({f"fieldsplit_velocity_nodal_{key}": value for key, value in amg.items()})
+    # the velocity block in the variables (u_f - beta u_s, u_s) (module docstring; coarse sneezes
+    # with the ostia closed, benchmarks/results/friction_transform.md): 2D 64 instead of 121
+    # Krylov iterations per Newton iteration, 3D 137 instead of 142
+    options["fieldsplit_velocity_friction_transform"] = "true"
     if dim == 3:
         # two sweeps of l1-scaled hybrid Gauss-Seidel: 15-16 instead of 22-26 iterations on the
         # 27k cube, 1-to-2-rank speed-up 1.70 instead of 1.52 (in 2D: 33% dearer, no fewer)
@@ -174,14 +193,21 @@ class SchurSum:
 class NodalVelocity:
     """PCPYTHON context for the velocity split: the split's rows renumbered node by node
     (u_f and u_s components of one node adjacent, block size 2d), so that algebraic
-    multigrid sees the vector structure (hypre: one function per component)."""
+    multigrid sees the vector structure (hypre: one function per component); with
+    ``friction_transform``, solved in the variables (w, u_s), u_f = w + beta u_s (module
+    docstring)."""
 
-    def __init__(self, row_order: np.ndarray, column_map: np.ndarray, block_size: int, prefix: str, comm, owner):
+    def __init__(self, row_order: np.ndarray, column_map: np.ndarray, block_size: int, prefix: str, comm, owner,
+                 friction_transform: bool = False):
         self.owner = owner
         self.row_order = row_order  # new local row i is the split's local row row_order[i]
         self.column_map = column_map  # split's global column -> blocked global column
         self.block_size = block_size
+        self.friction_transform = friction_transform
         self.blocked = None
+        self.transform = self.transformed = None  # T and T^T blocked T
+        self.beta = None  # (nodes, d): u_f = w + beta u_s
+        self.operator_set = False
         self.ksp = _configured_ksp(prefix, comm)
 
     def setUp(self, pc):
@@ -199,18 +225,68 @@ class NodalVelocity:
             self.pattern = (local.indptr.astype(PETSc.IntType), local.indices.astype(PETSc.IntType))
             self.blocked = PETSc.Mat().createAIJ(((n, N), (n, N)), bsize=self.block_size,
                                                  csr=(*self.pattern, values[self.gather]), comm=pc.comm)
-            self.ksp.setOperators(self.blocked)
             self.x, self.y = self.blocked.createVecs()
         else:
             self.blocked.zeroEntries()
             self.blocked.setValuesCSR(*self.pattern, values[self.gather])
             self.blocked.assemble()
+        if self.friction_transform:
+            self._transform(values[self.gather])
+        if not self.operator_set:  # later set-ups change the matrices' values only
+            self.ksp.setOperators(self.transformed if self.friction_transform else self.blocked)
+            self.operator_set = True
         self.ksp.setUp()
+
+    def _transform(self, blocked_values: np.ndarray) -> None:
+        """beta of every node and component from the blocked matrix's entries (``blocked_values``
+        on ``self.pattern``), T = I + beta on each (u_f row, u_s column) of a node, and
+        T^T blocked T (the pattern kept after the first)."""
+        dim = self.block_size // 2
+        indptr, indices = self.pattern
+        n = indptr.size - 1
+        first = self.blocked.getOwnershipRange()[0]
+        rows = np.repeat(np.arange(n), np.diff(indptr))
+        diagonal, coupling = np.zeros(n), np.zeros(n)
+        on_diagonal = indices == rows + first
+        diagonal[rows[on_diagonal]] = blocked_values[on_diagonal]
+        partner = indices == rows + first + dim  # u_f row, u_s column of the same node and component
+        coupling[rows[partner]] = blocked_values[partner]
+        fluid = diagonal.reshape(-1, self.block_size)[:, :dim]
+        friction = -coupling.reshape(-1, self.block_size)[:, :dim]
+        beta = np.zeros_like(fluid)
+        positive = fluid > 0  # Dirichlet rows (1 on the diagonal, no coupling) get 0
+        beta[positive] = np.clip(friction[positive] / fluid[positive], 0.0, 1.0)
+        self.beta = beta
+        nodes = beta.shape[0]
+        # T's rows: the identity, and beta in the u_s column of each u_f row
+        starts = np.arange(nodes)[:, None] * self.block_size
+        t_rows = np.concatenate([np.arange(n), (starts + np.arange(dim)).ravel()])
+        t_columns = np.concatenate([np.arange(n), (starts + dim + np.arange(dim)).ravel()]) + first
+        t_values = np.concatenate([np.ones(n), beta.ravel()])
+        order = np.lexsort((t_columns, t_rows))
+        t_indptr = np.concatenate(([0], np.cumsum(np.bincount(t_rows, minlength=n)))).astype(PETSc.IntType)
+        csr = (t_indptr, t_columns[order].astype(PETSc.IntType), t_values[order])
+        if self.transform is None:
+            sizes = self.blocked.getSizes()
+            self.transform = PETSc.Mat().createAIJ(sizes, bsize=self.block_size, csr=csr, comm=self.blocked.getComm())
+            self.transformed = self.blocked.PtAP(self.transform)
+        else:
+            self.transform.zeroEntries()
+            self.transform.setValuesCSR(*csr)
+            self.transform.assemble()
+            self.blocked.PtAP(self.transform, result=self.transformed)
 
     def apply(self, pc, x, y):
         self.x.array[:] = x.array_r[self.row_order]
+        dim = self.block_size // 2
+        if self.friction_transform:  # the right-hand side T^T x: the u_s rows gain beta times the u_f rows
+            nodal = self.x.array.reshape(-1, self.block_size)
+            nodal[:, dim:] += self.beta * nodal[:, :dim]
         self.ksp.solve(self.x, self.y)
         _check_inner(self.ksp, self.owner)
+        if self.friction_transform:  # back: u_f = w + beta u_s
+            nodal = self.y.array.reshape(-1, self.block_size)
+            nodal[:, :dim] += self.beta * nodal[:, dim:]
         y.array[self.row_order] = self.y.array_r
 
 
@@ -407,8 +483,10 @@ class BlockPreconditioner:
             sub = subs["velocity"].getPC()
             sub.setType("python")
             row_order, column_map = self._nodal_velocity_order(self.stepper)
+            transform = PETSc.Options().getBool(prefix + "fieldsplit_velocity_friction_transform", False)
             sub.setPythonContext(NodalVelocity(row_order, column_map, 2 * self.stepper.msh.geometry.dim,
-                                               prefix + "fieldsplit_velocity_nodal_", self.stepper.comm, self))
+                                               prefix + "fieldsplit_velocity_nodal_", self.stepper.comm, self,
+                                               friction_transform=transform))
 
     def check_splits(self) -> None:
         """Raise :class:`InnerSolveError` if a split's own solve failed. (PETSc lets a split

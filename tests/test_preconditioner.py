@@ -331,6 +331,63 @@ def test_block_solver_takes_the_plug_closing(tmp_path_factory):
     assert np.mean(iterations) <= 60, iterations
 
 
+def with_options(values: dict, make):
+    """``make()`` with the PETSc options ``values`` set, removed afterwards."""
+    options = PETSc.Options()
+    for key, value in values.items():
+        options.setValue(key, value)
+    try:
+        return make()
+    finally:
+        for key in values:
+            options.delValue(key)
+
+
+def test_friction_transform_is_undone_exactly():
+    """The velocity split in the variables (u_f - beta u_s, u_s) with an exact (LU) solve inside
+    is the exact inverse of the velocity block, as without the transform: the same Krylov counts
+    and the same states (2D box, two steps of 10 elastic times, where the friction outweighs the
+    inertia: beta up to 0.91). Bugs it catches: the right-hand side not
+    transformed (T^T), or the solution not transformed back (u_f = w + beta u_s): either makes
+    the split's solve inexact (more Krylov iterations) or wrong."""
+    prefix = "porodolfinx_newton_fieldsplit_velocity_"
+    runs = {}
+    for transform in ("true", "false"):
+        options = {prefix + "friction_transform": transform, prefix + "nodal_pc_type": "lu"}
+        runs[transform] = with_options(options, lambda: advance(box_config("doubly_incompressible", 2, 8, "block", dt=10.0)))
+    on, off = runs["true"], runs["false"]
+    assert on.linear_iterations == off.linear_iterations, (on.linear_iterations, off.linear_iterations)
+    scale, difference = state_difference(on, off)
+    assert difference <= 1e-9 * scale, (difference, scale)
+    assert max(np.abs(split.beta).max() for split in velocity_splits(on)) > 0.8  # the friction dominates
+
+
+def velocity_splits(stepper):
+    return [stepper.block.split_solvers["velocity"].getPC().getPythonContext()]
+
+
+def test_friction_transform_keeps_krylov_counts_with_the_ostia_closed(tmp_path_factory):
+    """The coarse 2D pumping sneeze on the block solver through the ostia's closing (dermal
+    friction 1000 times the tissue's) to t = 240 s: with the velocity split in the variables
+    (u_f - beta u_s, u_s) the Krylov solve takes 73.4 iterations per Newton iteration in the
+    steps with the ostia closed, serial (asserted: at most 95). Bug it catches: beta = 0 (the
+    per-component AMG's coarse u_s moving against a fixed u_f meets the closed dermis' friction):
+    then 129."""
+    from test_sneeze import COARSE
+    from porodolfinx.sneeze import run_sneeze
+
+    cfg = COARSE.replace(pump=dict(enabled=True), time=dict(t_end=240.0),
+                         solver=dict(linear_solver="block"))
+    path = COMM.bcast(str(tmp_path_factory.mktemp("ostia_block")) if COMM.rank == 0 else None, root=0)
+    result = run_sneeze(cfg, path, COMM, progress=False, plots=False)
+    assert result.completed, result.message
+    series = {key: np.asarray(result.series[key]) for key in ("newton_iterations", "krylov_iterations", "ostia_closed")}
+    closed = (series["ostia_closed"] == 1) & (series["newton_iterations"] > 0)
+    assert closed.sum() >= 3, series["ostia_closed"]
+    per_newton = series["krylov_iterations"][closed].sum() / series["newton_iterations"][closed].sum()
+    assert per_newton <= 95, per_newton
+
+
 def test_step_after_a_failed_factorisation_factorises_again():
     """After a MUMPS failure (here a 1 MB memory limit set on the factor, INFOG(1) = -19) the
     next step starts from a new factor and reaches the state of a run that never failed (to
