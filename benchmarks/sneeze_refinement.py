@@ -2,7 +2,7 @@
 first cycle: rest and one inflation-contraction cycle, 1140 s).
 
 For each mesh size factor: the relative drift of the solid volume int (1-g) (exact for the
-label map up to quadrature), the mismatch between the water that left the body (time
+label map up to quadrature), the signed mismatch (water left - shrinkage) / shrinkage between the water that left the body (time
 integral of the seepage flux -int g (u_f - u_s) . grad chi(X)) and the decrease of the
 sponge volume at the end of the canal contraction, the net outflow through the open top
 (zero for an incompressible mixture in a fixed box: exactly for the consistent flux, at first
@@ -41,7 +41,7 @@ def level(factor: float, comm) -> dict:
     return dict(size_factor=factor, completed=result.completed, steps=result.steps, ranks=comm.size,
                 wall_s=round(result.wall_time, 1), solid_volume_drift=check.solid_drift,
                 tissue_solid_drift=float(np.abs(s["tissue_solid"] - s["tissue_solid"][0]).max() / s["tissue_solid"][0]),
-                shrink_at_canal_end=shrink, water_left_at_canal_end=check.water_left, mismatch=abs(check.mismatch),
+                shrink_at_canal_end=shrink, water_left_at_canal_end=check.water_left, mismatch=check.mismatch,
                 max_abs_outflow_over_shrink=float(np.abs(s["outflow_volume"]).max() / shrink),
                 max_abs_surface_outflow_over_shrink=float(np.abs(s["outflow_surface_volume"]).max() / shrink),
                 inflation=cycle["inflation_volume_increase"], contraction_decrease=cycle["contraction_volume_decrease"],
