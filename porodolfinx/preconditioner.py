@@ -38,7 +38,7 @@ BoomerAMG coarsens each of the 2d components separately (``num_functions``); the
 off-diagonal blocks of the triangular sweep are the Jacobian's own
 (``pc_fieldsplit_off_diag_use_amat``: P itself is block diagonal).
 
-Friction transform (``fieldsplit_velocity_friction_transform``, on by default): a per-component
+Friction transform (``fieldsplit_velocity_friction_transform``, on in 2D): a per-component
 AMG coarsens u_f and u_s apart, so its coarse space moves u_s against a fixed u_f and
 meets the friction K even for the common motion u_f = u_s, which the friction does not
 resist. With A = [[F + K, -K], [-K, S + K]] (F: the water's inertia and viscosity, S: the
@@ -50,8 +50,10 @@ couple w and u_s). Coarse 2D pumping sneeze, 2 ranks, ostia closed (friction 100
 the tissue's): 64 instead of 121 Krylov iterations per Newton iteration (exact velocity
 solves, serial: 31), open 28 as before (benchmarks/results/friction_transform.md). In the
 coarse 3D sneeze (1.5 cells across the wall) 137 instead of 142 with the ostia closed; with
-exact velocity solves the closed steps still take 90-140 there, so in 3D the other splits
-share the cost (issue 13).
+exact velocity solves the closed steps still take 60-86 per Newton iteration there (100-190
+with the AMG, 15-30 open), so in 3D the other splits share the cost (issue 13). It is off in 3D: three runs of that first cycle with it gave
+88.6, 88.6 and 94.7 Krylov iterations per Newton iteration (90.7 without, twice), a
+gain within its own run-to-run spread.
 
 P and the screened Schur part are assembled on the Jacobian's pattern cut to their field
 blocks (:func:`field_blocks_matrix`): a mixed-space form inserts its whole element matrix
@@ -110,8 +112,9 @@ def block_options(newton_atol: float, dim: int, rtol: float = 1e-8) -> dict[str,
     options.update({f"fieldsplit_velocity_nodal_{key}": value for key, value in amg.items()})
     # the velocity block in the variables (u_f - beta u_s, u_s) (module docstring; coarse sneezes
     # with the ostia closed, benchmarks/results/friction_transform.md): 2D 64 instead of 121
-    # Krylov iterations per Newton iteration, 3D 137 instead of 142
-    options["fieldsplit_velocity_friction_transform"] = "true"
+    # Krylov iterations per Newton iteration; 3D 137 instead of 142, within what repeated 3D
+    # runs with it varied (88.6, 88.6 and 94.7 per Newton iteration over the first cycle, 90.7 without)
+    options["fieldsplit_velocity_friction_transform"] = "true" if dim == 2 else "false"
     if dim == 3:
         # two sweeps of l1-scaled hybrid Gauss-Seidel: 15-16 instead of 22-26 iterations on the
         # 27k cube, 1-to-2-rank speed-up 1.70 instead of 1.52 (in 2D: 33% dearer, no fewer)
