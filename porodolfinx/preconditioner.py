@@ -51,9 +51,10 @@ the tissue's): 64 instead of 121 Krylov iterations per Newton iteration (exact v
 solves, serial: 31), open 28 as before (benchmarks/results/friction_transform.md). In the
 coarse 3D sneeze (1.5 cells across the wall) 137 instead of 142 with the ostia closed; with
 exact velocity solves the closed steps still take 60-86 per Newton iteration there (100-190
-with the AMG, 15-30 open), so in 3D the other splits share the cost (issue 13). It is off in 3D: three runs of that first cycle with it gave
-88.6, 88.6 and 94.7 Krylov iterations per Newton iteration (90.7 without, twice), a
-gain within its own run-to-run spread.
+with the AMG, 15-30 open), so in 3D the other splits share the cost (issue 13). It is
+off in 3D: four runs of that first cycle with it gave 88.6 Krylov iterations per Newton
+iteration three times and 94.7 once (90.7 without, three times), a gain within its own
+run-to-run spread.
 
 P and the screened Schur part are assembled on the Jacobian's pattern cut to their field
 blocks (:func:`field_blocks_matrix`): a mixed-space form inserts its whole element matrix
@@ -113,7 +114,7 @@ def block_options(newton_atol: float, dim: int, rtol: float = 1e-8) -> dict[str,
     # the velocity block in the variables (u_f - beta u_s, u_s) (module docstring; coarse sneezes
     # with the ostia closed, benchmarks/results/friction_transform.md): 2D 64 instead of 121
     # Krylov iterations per Newton iteration; 3D 137 instead of 142, within what repeated 3D
-    # runs with it varied (88.6, 88.6 and 94.7 per Newton iteration over the first cycle, 90.7 without)
+    # runs with it varied (88.6 three times, 94.7 once per Newton iteration over the first cycle; 90.7 without)
     options["fieldsplit_velocity_friction_transform"] = "true" if dim == 2 else "false"
     if dim == 3:
         # two sweeps of l1-scaled hybrid Gauss-Seidel: 15-16 instead of 22-26 iterations on the
