@@ -31,11 +31,12 @@ from petsc4py import PETSc
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 sys.path.insert(0, str(REPO / "tests"))
+sys.path.insert(0, str(REPO / "benchmarks"))
 
-from porodolfinx.cli import sneeze_overrides  # noqa: E402
 from porodolfinx.io import write_text  # noqa: E402
 from porodolfinx.sneeze import run_sneeze  # noqa: E402
 from porodolfinx.sneeze_config import SneezeConfig  # noqa: E402
+from sneeze_3d import first_cycle_config, render  # noqa: E402  (the 3D case and the table)
 
 OPTION = "fieldsplit_velocity_friction_transform"
 
@@ -45,8 +46,7 @@ def case(dim: int) -> SneezeConfig:
         from test_sneeze import COARSE
 
         return COARSE.replace(pump=dict(enabled=True), time=dict(t_end=300.0), solver=dict(linear_solver="block"))
-    return SneezeConfig().replace(**sneeze_overrides(3, {})).replace(mesh=dict(size_factor=3.0),
-                                                                     protocol=dict(cycles=1))
+    return first_cycle_config(3.0)
 
 
 def run(dim: int, transform: bool, comm) -> dict:
@@ -85,14 +85,8 @@ COLUMNS = [("dim", "dim", "{}"), ("transform", "transform", "{}"), ("ranks", "ra
            ("steps_s", "steps s", "{:.1f}"), ("linear_s", "linear s", "{:.1f}"), ("wall_s", "wall s", "{:.1f}")]
 
 
-def render(records: list[dict], meta: dict) -> str:
-    lines = [f"Machine: {meta['machine']}, {meta['ranks']} rank(s). Command: `{meta['command']}`.", "",
-             "| " + " | ".join(title for _, title, _ in COLUMNS) + " |", "|---" * len(COLUMNS) + "|"]
-    for r in records:
-        lines.append("| " + " | ".join(fmt.format(r[key]) for key, _, fmt in COLUMNS) + " |")
-    lines += [""] + [f"- {r['dim']}D, transform {r['transform']}: stopped: {r['message']}"
-                     for r in records if not r["completed"]]
-    return "\n".join(lines) + "\n"
+def table(records: list[dict], meta: dict) -> str:
+    return render(records, meta, COLUMNS, name=lambda record: f"{record['dim']}D, transform {record['transform']}")
 
 
 def main():
@@ -110,9 +104,9 @@ def main():
             records.append(run(dim, transform, comm))
             if comm.rank == 0:  # kept up to date: nothing lost if a later run is stopped
                 write_text(args.output, json.dumps(dict(meta=meta, records=records), indent=1) + "\n")
-                write_text(args.output.with_suffix(".md"), render(records, meta))
+                write_text(args.output.with_suffix(".md"), table(records, meta))
     if comm.rank == 0:
-        print(render(records, meta), flush=True)
+        print(table(records, meta), flush=True)
 
 
 if __name__ == "__main__":

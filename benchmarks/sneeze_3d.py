@@ -43,9 +43,14 @@ from porodolfinx.sneeze_config import SneezeConfig  # noqa: E402
 from porodolfinx.sneeze_diagnostics import volume_check  # noqa: E402
 
 
+def first_cycle_config(factor: float) -> SneezeConfig:
+    """``porodolfinx sneeze --dim 3`` at mesh size factor ``factor``, its protocol's first cycle."""
+    return SneezeConfig().replace(**sneeze_overrides(3, {})).replace(mesh=dict(size_factor=factor),
+                                                                     protocol=dict(cycles=1))
+
+
 def run(factor: float, comm) -> dict:
-    cfg = SneezeConfig().replace(**sneeze_overrides(3, {})).replace(mesh=dict(size_factor=factor),
-                                                                           protocol=dict(cycles=1))
+    cfg = first_cycle_config(factor)
     with tempfile.TemporaryDirectory() as tmp:
         path = comm.bcast(tmp if comm.rank == 0 else None)
         scenario = Sneeze(cfg, plots=False)
@@ -94,13 +99,16 @@ COLUMNS = [("size_factor", "size factor", "{:g}"), ("cells", "cells", "{}"),
            ("osculum_share", "out through the osculum", "{:.1%}"), ("front_um_s", "front um/s", "{:.2f}")]
 
 
-def render(records: list[dict], meta: dict) -> str:
+def render(records: list[dict], meta: dict, columns=COLUMNS,
+           name=lambda record: f"size factor {record['size_factor']:g}") -> str:
+    """The markdown table of ``records`` (``columns``: key, title, format), then one line per
+    run that stopped, naming it by ``name(record)``."""
     lines = [f"Machine: {meta['machine']}, {meta['ranks']} rank(s). Command: `{meta['command']}`.", "",
-             "| " + " | ".join(title for _, title, _ in COLUMNS) + " |", "|---" * len(COLUMNS) + "|"]
+             "| " + " | ".join(title for _, title, _ in columns) + " |", "|---" * len(columns) + "|"]
     for r in records:
-        lines.append("| " + " | ".join(fmt.format(r[key]) for key, _, fmt in COLUMNS) + " |")
+        lines.append("| " + " | ".join(fmt.format(r[key]) for key, _, fmt in columns) + " |")
     failed = [r for r in records if not r["completed"]]
-    lines += [""] + [f"- size factor {r['size_factor']:g} stopped: {r['message']}" for r in failed]
+    lines += [""] + [f"- {name(r)} stopped: {r['message']}" for r in failed]
     return "\n".join(lines) + "\n"
 
 

@@ -211,13 +211,13 @@ class NodalVelocity:
         self.blocked = None
         self.transform = self.transformed = None  # T and T^T blocked T
         self.beta = None  # (nodes, d): u_f = w + beta u_s
-        self.operator_set = False
         self.ksp = _configured_ksp(prefix, comm)
 
     def setUp(self, pc):
         _, P = pc.getOperators()
         indptr, indices, values = P.getValuesCSR()
-        if self.blocked is None:
+        first = self.blocked is None
+        if first:
             # the renumbered pattern once, carrying each entry's position (the pattern is fixed)
             n, N = P.getLocalSize()[0], P.getSize()[0]
             positions = np.arange(values.size, dtype=np.float64)
@@ -227,58 +227,67 @@ class NodalVelocity:
             local.sort_indices()
             self.gather = local.data.astype(np.int64)
             self.pattern = (local.indptr.astype(PETSc.IntType), local.indices.astype(PETSc.IntType))
+            blocked_values = values[self.gather]
             self.blocked = PETSc.Mat().createAIJ(((n, N), (n, N)), bsize=self.block_size,
-                                                 csr=(*self.pattern, values[self.gather]), comm=pc.comm)
+                                                 csr=(*self.pattern, blocked_values), comm=pc.comm)
             self.x, self.y = self.blocked.createVecs()
         else:
+            blocked_values = values[self.gather]
             self.blocked.zeroEntries()
-            self.blocked.setValuesCSR(*self.pattern, values[self.gather])
+            self.blocked.setValuesCSR(*self.pattern, blocked_values)
             self.blocked.assemble()
         if self.friction_transform:
-            self._transform(values[self.gather])
-        if not self.operator_set:  # later set-ups change the matrices' values only
+            self._transform(blocked_values)
+        if first:  # later set-ups change the matrices' values only
             self.ksp.setOperators(self.transformed if self.friction_transform else self.blocked)
-            self.operator_set = True
         self.ksp.setUp()
 
     def _transform(self, blocked_values: np.ndarray) -> None:
         """beta of every node and component from the blocked matrix's entries (``blocked_values``
         on ``self.pattern``), T = I + beta on each (u_f row, u_s column) of a node, and
-        T^T blocked T (the pattern kept after the first)."""
+        T^T blocked T. The positions of the entries read and T's pattern are found once."""
         dim = self.block_size // 2
+        if self.transform is None:
+            self._transform_pattern(dim)
+        diagonal, coupling = (np.where(positions >= 0, blocked_values[positions], 0.0)
+                              for positions in (self.diagonal_positions, self.coupling_positions))
+        beta = np.zeros_like(diagonal)
+        positive = diagonal > 0  # rows with a zero diagonal (none assembled) keep their variables
+        beta[positive] = np.clip(-coupling[positive] / diagonal[positive], 0.0, 1.0)
+        self.beta = beta
+        t_values = np.ones(self.t_pattern[1].size)
+        t_values[self.beta_slots] = beta.ravel()
+        if self.transform is None:
+            self.transform = PETSc.Mat().createAIJ(self.blocked.getSizes(), bsize=self.block_size,
+                                                   csr=(*self.t_pattern, t_values), comm=self.blocked.getComm())
+            self.transformed = self.blocked.PtAP(self.transform)
+        else:
+            self.transform.setValuesCSR(*self.t_pattern, t_values)
+            self.transform.assemble()
+            self.blocked.PtAP(self.transform, result=self.transformed)
+
+    def _transform_pattern(self, dim: int) -> None:
+        """Where, in the blocked values, each u_f row's diagonal and its same-node u_s coupling
+        sit (-1: not in the pattern), as (nodes, d) arrays; T's CSR pattern and the slots of beta in it."""
         indptr, indices = self.pattern
         n = indptr.size - 1
         first = self.blocked.getOwnershipRange()[0]
         rows = np.repeat(np.arange(n), np.diff(indptr))
-        diagonal, coupling = np.zeros(n), np.zeros(n)
-        on_diagonal = indices == rows + first
-        diagonal[rows[on_diagonal]] = blocked_values[on_diagonal]
-        partner = indices == rows + first + dim  # u_f row, u_s column of the same node and component
-        coupling[rows[partner]] = blocked_values[partner]
-        fluid = diagonal.reshape(-1, self.block_size)[:, :dim]
-        friction = -coupling.reshape(-1, self.block_size)[:, :dim]
-        beta = np.zeros_like(fluid)
-        positive = fluid > 0  # Dirichlet rows (1 on the diagonal, no coupling) get 0
-        beta[positive] = np.clip(friction[positive] / fluid[positive], 0.0, 1.0)
-        self.beta = beta
-        nodes = beta.shape[0]
+        for name, offset in (("diagonal_positions", 0), ("coupling_positions", dim)):
+            positions = np.full(n, -1, dtype=np.int64)
+            hit = indices == rows + first + offset
+            positions[rows[hit]] = np.flatnonzero(hit)
+            setattr(self, name, positions.reshape(-1, self.block_size)[:, :dim])
         # T's rows: the identity, and beta in the u_s column of each u_f row
-        starts = np.arange(nodes)[:, None] * self.block_size
+        starts = np.arange(n // self.block_size)[:, None] * self.block_size
         t_rows = np.concatenate([np.arange(n), (starts + np.arange(dim)).ravel()])
         t_columns = np.concatenate([np.arange(n), (starts + dim + np.arange(dim)).ravel()]) + first
-        t_values = np.concatenate([np.ones(n), beta.ravel()])
         order = np.lexsort((t_columns, t_rows))
         t_indptr = np.concatenate(([0], np.cumsum(np.bincount(t_rows, minlength=n)))).astype(PETSc.IntType)
-        csr = (t_indptr, t_columns[order].astype(PETSc.IntType), t_values[order])
-        if self.transform is None:
-            sizes = self.blocked.getSizes()
-            self.transform = PETSc.Mat().createAIJ(sizes, bsize=self.block_size, csr=csr, comm=self.blocked.getComm())
-            self.transformed = self.blocked.PtAP(self.transform)
-        else:
-            self.transform.zeroEntries()
-            self.transform.setValuesCSR(*csr)
-            self.transform.assemble()
-            self.blocked.PtAP(self.transform, result=self.transformed)
+        self.t_pattern = (t_indptr, t_columns[order].astype(PETSc.IntType))
+        slot_of = np.empty_like(order)
+        slot_of[order] = np.arange(order.size)
+        self.beta_slots = slot_of[n:]  # the beta entries were appended after the identity's n
 
     def apply(self, pc, x, y):
         self.x.array[:] = x.array_r[self.row_order]

@@ -2,6 +2,7 @@
 Krylov counts on two mesh levels, convergence failures reported with the KSP reason, and
 manufactured-solution orders in h and dt (serial and under mpirun -n 2)."""
 
+import contextlib
 import os
 import sys
 
@@ -29,6 +30,19 @@ def box_config(kind: str, dim: int, cells: int, solver: str, dt: float = 0.05, s
         "domain": {"dim": dim, "L": 0.5, "cells": cells, "cross_cells": cells, "width": 1.0},
         "time": {"t_end": steps * dt, "dt": dt}, "output": {"interval": steps * dt},
         "solver": {"linear_solver": solver, "atol": 1e-10, "rtol": 1e-11, **solver_options}}, Config)
+
+
+@contextlib.contextmanager
+def petsc_options(values: dict):
+    """The PETSc options ``values`` set in the global database for the block, removed afterwards."""
+    options = PETSc.Options()
+    for key, value in values.items():
+        options.setValue(key, value)
+    try:
+        yield
+    finally:
+        for key in values:
+            options.delValue(key)
 
 
 def advance(cfg, steps: int = 2):
@@ -125,17 +139,12 @@ def test_block_matches_mumps_compressible_matrix():
 
 
 def test_failed_krylov_solve_names_the_reason():
-    options = PETSc.Options()
-    key = "porodolfinx_newton_ksp_max_it"
-    options.setValue(key, 2)  # an options-database override of the built-in default
-    try:
+    with petsc_options({"porodolfinx_newton_ksp_max_it": 2}):  # an options-database override of the default
         stepper = interval_stepper(box_config("doubly_incompressible", 2, 8, "block"), COMM)
         before = stepper.w.x.array.copy()
         with pytest.raises(SolverError, match="DIVERGED_MAX_IT .* after 2 iterations"):
             stepper.step()
         assert np.array_equal(stepper.w.x.array, before)  # the state of the last good step is kept
-    finally:
-        options.delValue(key)
 
 
 @pytest.mark.parametrize("kind", ["doubly_incompressible", "compressible_matrix"])
@@ -246,13 +255,8 @@ def test_krylov_stopped_at_max_it_gives_an_inexact_newton_step():
     2.5e-10 of their size (2D box, two steps). Bug it catches: such a solve treated as a failure
     (Newton stops: DIVERGED_MAX_IT after 4 iterations, residual 6.3e-5); the 3D sneeze's closed
     ostia stopped a run that way with the Krylov residual at 1.3e-11 against the 1e-11 floor."""
-    options = PETSc.Options()
-    key = "porodolfinx_newton_ksp_max_it"
-    options.setValue(key, 4)
-    try:
+    with petsc_options({"porodolfinx_newton_ksp_max_it": 4}):
         capped = advance(box_config("doubly_incompressible", 2, 8, "block"))
-    finally:
-        options.delValue(key)
     direct = advance(box_config("doubly_incompressible", 2, 8, "mumps"))
     scale = np.abs(direct.w.x.array).max()
     assert np.abs(capped.w.x.array - direct.w.x.array).max() <= 1e-8 * scale
@@ -265,20 +269,14 @@ def test_krylov_stopped_at_max_it_gives_an_inexact_newton_step():
 def test_failed_inner_solve_is_reported(inner, expected):
     """An inner Krylov solve that cannot converge (one CG iteration to 1e-14) stops Newton
     with its reason, and the state of the last good step is kept."""
-    options = PETSc.Options()
     keys = {f"porodolfinx_newton_{inner}{key}": value
             for key, value in (("ksp_type", "cg"), ("ksp_max_it", 1), ("ksp_rtol", 1e-14), ("ksp_error_if_not_converged", 0))}
-    for key, value in keys.items():
-        options.setValue(key, value)
-    try:
+    with petsc_options(keys):
         stepper = interval_stepper(box_config("doubly_incompressible", 2, 8, "block"), COMM)
         before = stepper.w.x.array.copy()
         with pytest.raises(SolverError, match=expected):
             stepper.step()
         assert np.array_equal(stepper.w.x.array, before)
-    finally:
-        for key in keys:
-            options.delValue(key)
 
 
 def test_sneeze_with_block_solver_matches_mumps(tmp_path_factory):
@@ -331,18 +329,6 @@ def test_block_solver_takes_the_plug_closing(tmp_path_factory):
     assert np.mean(iterations) <= 60, iterations
 
 
-def with_options(values: dict, make):
-    """``make()`` with the PETSc options ``values`` set, removed afterwards."""
-    options = PETSc.Options()
-    for key, value in values.items():
-        options.setValue(key, value)
-    try:
-        return make()
-    finally:
-        for key in values:
-            options.delValue(key)
-
-
 def test_friction_transform_is_undone_exactly():
     """The velocity split in the variables (u_f - beta u_s, u_s) with an exact (LU) solve inside
     is the exact inverse of the velocity block, as without the transform: the same Krylov counts
@@ -353,17 +339,14 @@ def test_friction_transform_is_undone_exactly():
     prefix = "porodolfinx_newton_fieldsplit_velocity_"
     runs = {}
     for transform in ("true", "false"):
-        options = {prefix + "friction_transform": transform, prefix + "nodal_pc_type": "lu"}
-        runs[transform] = with_options(options, lambda: advance(box_config("doubly_incompressible", 2, 8, "block", dt=10.0)))
+        with petsc_options({prefix + "friction_transform": transform, prefix + "nodal_pc_type": "lu"}):
+            runs[transform] = advance(box_config("doubly_incompressible", 2, 8, "block", dt=10.0))
     on, off = runs["true"], runs["false"]
     assert on.linear_iterations == off.linear_iterations, (on.linear_iterations, off.linear_iterations)
     scale, difference = state_difference(on, off)
     assert difference <= 1e-9 * scale, (difference, scale)
-    assert max(np.abs(split.beta).max() for split in velocity_splits(on)) > 0.8  # the friction dominates
-
-
-def velocity_splits(stepper):
-    return [stepper.block.split_solvers["velocity"].getPC().getPythonContext()]
+    velocity_split = on.block.split_solvers["velocity"].getPC().getPythonContext()
+    assert velocity_split.beta.max() > 0.8  # the friction dominates
 
 
 def test_friction_transform_keeps_krylov_counts_with_the_ostia_closed(tmp_path_factory):
@@ -408,14 +391,9 @@ def test_step_after_a_failed_factorisation_factorises_again():
 def test_failed_factorisation_names_the_mumps_error():
     """A MUMPS factorisation that runs out of memory (here a 1 MB limit, ICNTL(23)) stops
     Newton with MUMPS's own error code and meaning, and the last good state is kept."""
-    options = PETSc.Options()
-    key = "porodolfinx_newton_mat_mumps_icntl_23"
-    options.setValue(key, 1)
-    try:
+    with petsc_options({"porodolfinx_newton_mat_mumps_icntl_23": 1}):
         stepper = interval_stepper(box_config("doubly_incompressible", 2, 8, "mumps"), COMM)
         before = stepper.w.x.array.copy()
         with pytest.raises(SolverError, match=r"DIVERGED_PC_FAILED .*MUMPS INFOG\(1\) = -19: the memory limit"):
             stepper.step()
         assert np.array_equal(stepper.w.x.array, before)
-    finally:
-        options.delValue(key)
