@@ -3,9 +3,10 @@
 The doubly incompressible case of benchmarks/preconditioner.py (3D, ``--level`` cells a
 side, P2/P1, block solver, its configuration) at each quadrature degree of ``--degrees``: seconds to assemble
 the Jacobian J (dolfinx_mpc, and plain dolfinx without the periodic constraint), the block
-preconditioner's matrix P and its screened Schur part, each on the Jacobian's full pattern
-and on the pattern cut to their field blocks (what the solver uses), and the residual;
-nonzeros of each matrix. Best of 2 assemblies each.
+preconditioner's matrix P and its screened Schur part, each on dolfinx_mpc's full pattern
+and on the pattern cut to the component blocks their forms couple (what the solver uses,
+:mod:`porodolfinx.sparsity`), and the residual; nonzeros of each matrix. Best of 2
+assemblies each.
 
     /usr/bin/python3 benchmarks/assembly_profile.py [--level 6] [--degrees 4 6 8]
     mpirun -n 2 /usr/bin/python3 benchmarks/assembly_profile.py ...
@@ -31,6 +32,7 @@ from preconditioner import BASE, case_config  # noqa: E402  (the case of the pre
 
 
 def profile(level: int, degree: int, comm) -> dict:
+    import dolfinx_mpc
     from dolfinx import fem
     from mpi4py import MPI
 
@@ -53,7 +55,10 @@ def profile(level: int, degree: int, comm) -> dict:
             times.append(time.perf_counter() - t0)
         return comm.allreduce(min(times), op=MPI.MAX)
 
-    full_P, full_screened = st.A.duplicate(), st.A.duplicate()
+    def full_pattern(form):  # dolfinx_mpc's own matrix: every component with every other
+        return dolfinx_mpc.assemble_matrix(form, st.mpc, bcs=st.bcs)
+
+    full_J, full_P, full_screened = (full_pattern(form) for form in (st.J, block.P_form, block.screened_form))
     plain = fem.petsc.create_matrix(st.J)
 
     def plain_assembly():
@@ -62,7 +67,8 @@ def profile(level: int, degree: int, comm) -> dict:
         plain.assemble()
 
     seconds = {
-        "J": best(lambda: st._assemble_matrix(st.J, st.A)),
+        "J, full pattern": best(lambda: st._assemble_matrix(st.J, full_J)),
+        "J, cut pattern": best(lambda: st._assemble_matrix(st.J, st.A)),
         "J (dolfinx, no constraint)": best(plain_assembly),
         "P, full pattern": best(lambda: st._assemble_matrix(block.P_form, full_P)),
         "P, cut pattern": best(lambda: st._assemble_matrix(block.P_form, block.P)),
@@ -71,7 +77,8 @@ def profile(level: int, degree: int, comm) -> dict:
         "residual": best(st._assemble_residual),
     }
     nonzeros = {name: int(matrix.getInfo()["nz_used"])  # getInfo sums over the ranks itself
-                for name, matrix in (("J", st.A), ("P, cut", block.P), ("screened, cut", block.screened_full))}
+                for name, matrix in (("J, full", full_J), ("J, cut", st.A), ("P, cut", block.P),
+                                     ("screened, cut", block.screened_full))}
     unknowns = st.W.dofmap.index_map.size_global * st.W.dofmap.index_map_bs
     return dict(level=level, quadrature_degree=degree, unknowns=unknowns, ranks=comm.size,
                 set_up_s=comm.allreduce(build, op=MPI.MAX), seconds=seconds, nonzeros=nonzeros)

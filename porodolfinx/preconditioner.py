@@ -56,9 +56,9 @@ off in 3D: four runs of that first cycle with it gave 88.6 Krylov iterations per
 iteration three times and 94.7 once (90.7 without, three times), a gain within its own
 run-to-run spread.
 
-P and the screened Schur part are assembled on the Jacobian's pattern cut to their field
-blocks (:func:`field_blocks_matrix`): a mixed-space form inserts its whole element matrix
-(124 x 124 entries per P2/P1 tetrahedron), and the zero blocks cost as much as the rest.
+P and the screened Schur part, like the Jacobian, are assembled on the constrained pattern
+cut to the component blocks their forms couple (:mod:`porodolfinx.sparsity`): P holds no
+blocks between splits, a label's components only themselves.
 
 With exact Schur complements P^-1 J would be unipotent (two GMRES iterations); with
 these approximations and exact block solves the doubly incompressible model takes 8-12,
@@ -303,27 +303,6 @@ class NodalVelocity:
         y.array[self.row_order] = self.y.array_r
 
 
-def field_blocks_matrix(template: PETSc.Mat, field_of_dof: np.ndarray, mask: np.ndarray) -> PETSc.Mat:
-    """An AIJ matrix with the entries of ``template``'s pattern that couple the fields marked in
-    ``mask`` (and the diagonal: Dirichlet and constrained rows), zero. ``field_of_dof`` is the
-    field of every global row. Zero element-matrix entries outside the pattern are skipped on
-    insertion (MAT_IGNORE_ZERO_ENTRIES), a nonzero one is an error: a mixed-space form inserts
-    the whole element matrix, most of it zero blocks, which cost as much as the rest."""
-    indptr, indices, _ = template.getValuesCSR()
-    first, last = template.getOwnershipRange()
-    rows = np.repeat(np.arange(first, last), np.diff(indptr))
-    keep = mask[field_of_dof[rows], field_of_dof[indices]] | (rows == indices)
-    kept_before = np.concatenate(([0], np.cumsum(keep)))  # kept entries before each old position
-    new_indptr = kept_before[indptr].astype(PETSc.IntType)
-    new_indices = indices[keep].astype(PETSc.IntType)
-    matrix = PETSc.Mat().createAIJ(template.getSizes(), csr=(new_indptr, new_indices, np.zeros(new_indices.size)),
-                                   comm=template.getComm())
-    matrix.setLGMap(*template.getLGMap())  # assemblers insert with local (ghosted) indices
-    matrix.setOption(PETSc.Mat.Option.IGNORE_ZERO_ENTRIES, True)
-    matrix.setOption(PETSc.Mat.Option.NEW_NONZERO_ALLOCATION_ERR, True)
-    return matrix
-
-
 class BlockPreconditioner:
     """The preconditioning matrix, index sets and sub-solvers of one :class:`TimeStepper`."""
 
@@ -425,21 +404,16 @@ class BlockPreconditioner:
         return (mass * lam * q + laplace * ufl.inner(ufl.grad(lam), ufl.grad(q))) * model.dx
 
     # -- setup ---------------------------------------------------------------------------
-    def create_matrices(self, template: PETSc.Mat):
-        """P and the screened Schur part (its mu block), with the Jacobian ``template``'s pattern
-        cut to their field blocks, zero: the stepper assembles them (:meth:`assemble`) with the
+    def create_matrices(self, pattern):
+        """P and the screened Schur part (its mu block), zero, on the stepper's constrained
+        sparsity ``pattern`` (:class:`porodolfinx.sparsity.CutPattern`) cut to the component
+        blocks their forms couple; the stepper assembles them (:meth:`assemble`) with the
         first Jacobian."""
-        field_of_dof = self._field_of_dof()
-        fields = len(self.stepper.collapsed)
-        same_split = np.zeros((fields, fields), dtype=bool)  # P couples the fields of a split only
-        for split in self.splits:
-            same_split[np.ix_(FIELDS_OF_SPLIT[split], FIELDS_OF_SPLIT[split])] = True
-        self.P = field_blocks_matrix(template, field_of_dof, same_split)
+        stepper = self.stepper
+        self.P = pattern.matrix(stepper.coupled_blocks(self.P_form), stepper.component)
         self.screened_full = self.screened = self.viscous = None
         if self.doubly:
-            mu_only = np.zeros_like(same_split)
-            mu_only[np.ix_(FIELDS_OF_SPLIT["mu"], FIELDS_OF_SPLIT["mu"])] = True
-            self.screened_full = field_blocks_matrix(template, field_of_dof, mu_only)
+            self.screened_full = pattern.matrix(stepper.coupled_blocks(self.screened_form), stepper.component)
             is_mu = self.index_sets["mu"]
             self.screened = self.screened_full.createSubMatrix(is_mu, is_mu)
             if self.viscous_form is not None:
@@ -448,15 +422,6 @@ class BlockPreconditioner:
                 fixed = np.concatenate([bc.dof_indices()[0] for bc in self.stepper.bcs] + [np.empty(0, np.int32)])
                 self.viscous_rows = ~np.isin(self.local_rows["mu"], fixed)
         return self.P
-
-    def _field_of_dof(self) -> np.ndarray:
-        """The field (0-4) of every global dof of the mixed space, on every rank."""
-        stepper = self.stepper
-        index_map = stepper.W.dofmap.index_map
-        owned = np.zeros(index_map.size_local * stepper.W.dofmap.index_map_bs, dtype=np.int8)
-        for field in range(len(stepper.collapsed)):
-            owned[stepper.owned_dofs((field,))] = field
-        return np.concatenate(stepper.comm.allgather(owned))
 
     def assemble(self, assemble_into):
         """Re-assemble P (and the screened part) at the current state."""

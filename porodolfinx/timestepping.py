@@ -25,7 +25,9 @@ from .config import Config, require_multiple_of_dt
 from .diagnostics import StepIntegrals
 from .forms import Fields, PorousModel, measure
 from .preconditioner import BlockPreconditioner, InnerSolveError, block_options, reason_name
+from .parallel import root_print
 from .schemes import time_scheme
+from .sparsity import CutPattern, component_of_dof, constraint_closure, coupled_components, release_freed_memory
 
 FIELD_NAMES = ("xi", "phi", "u_f", "u_s", "lam")
 START_STAGE = 2.0 - 2.0 ** 0.5  # gamma of the TR-BDF2 step that starts a multistep scheme
@@ -169,13 +171,22 @@ class TimeStepper:
         self._compile_diagnostics()
         self._compile_guards()
 
-        self.A = dolfinx_mpc.assemble_matrix(self.J, self.mpc, bcs=self.bcs)
+        # the Jacobian on the component blocks its form couples (porodolfinx.sparsity: 47 % of
+        # the full pattern on the periodic 3D box)
+        self.component = component_of_dof(self.W, self.collapsed, self.comm)
+        self._matrix_entries = {}  # PETSc handle -> global nonzeros after the last assembly
+        self.pattern_growth = 0  # entries allocated outside the cut patterns (none expected)
+        pattern = CutPattern(self.J, self.mpc)
+        self.A = pattern.matrix(self.coupled_blocks(self.J), self.component)
+        self._assemble_matrix(self.J, self.A)
         self.b = dolfinx_mpc.assemble_vector(self.F, self.mpc)
         self.dx_vec = self.b.copy()
         self.block = None
         if cfg.solver.linear_solver == "block":
             self.block = BlockPreconditioner(self)
-            self.block.create_matrices(self.A)
+            self.block.create_matrices(pattern)
+        del pattern
+        release_freed_memory()
         self.ksp = PETSc.KSP().create(self.comm)
         prefix = cfg.solver.prefix + "newton_"
         self.ksp.setOptionsPrefix(prefix)
@@ -215,6 +226,11 @@ class TimeStepper:
         self.preconditioner_updates = 0
         self.linear_iterations: list[int] = []  # Krylov iterations of every linear solve
         self.seconds = {"assembly": 0.0, "linear": 0.0}  # wall time in Jacobian assembly and linear solves
+
+    def coupled_blocks(self, form) -> np.ndarray:
+        """The component pairs the bilinear ``form`` couples once assembled under the constraints."""
+        coupled = coupled_components(form, self.component, self.comm)
+        return constraint_closure(coupled, self.mpc, self.component, self.comm)
 
     def _dirichlet(self, space, pin_point, doubly: bool) -> list:
         """The multiplier pin (if any) and the boundary conditions, on ``space``."""
@@ -596,6 +612,17 @@ class TimeStepper:
     def _assemble_matrix(self, form, matrix) -> None:
         matrix.zeroEntries()
         dolfinx_mpc.assemble_matrix(form, self.mpc, bcs=self.bcs, A=matrix)
+        # a nonzero outside the sampled component blocks (porodolfinx.sparsity) is allocated on
+        # insertion: correct, but it means the sampling missed a coupling; say so once
+        entries = int(matrix.getInfo(PETSc.Mat.InfoType.GLOBAL_SUM)["nz_used"])
+        known = self._matrix_entries.setdefault(matrix.handle, entries)
+        if entries > known:
+            self._matrix_entries[matrix.handle] = entries
+            if not self.pattern_growth:
+                root_print(f"porodolfinx: warning: {entries - known} matrix entries fell outside the component "
+                           "blocks found by sampling the forms' kernels (porodolfinx.sparsity); PETSc allocated "
+                           "them, the results are unaffected", comm=self.comm)
+            self.pattern_growth += entries - known
 
     def _assemble_residual(self) -> float:
         with self.b.localForm() as local:

@@ -148,26 +148,28 @@ def test_failed_krylov_solve_names_the_reason():
 
 
 @pytest.mark.parametrize("kind", ["doubly_incompressible", "compressible_matrix"])
-def test_preconditioner_matrices_hold_every_entry_of_their_forms(kind):
-    """P and the screened Schur part live on the Jacobian's pattern cut to their field blocks
-    (the zero blocks of the mixed-space element matrices are skipped). Assembled again into
-    the full pattern they must be equal entry by entry. Bug it catches: a mask that drops a
-    block of P (e.g. u_f-u_s) or the multiplier's rows."""
-    from dolfinx import fem
+def test_matrices_hold_every_entry_of_their_forms(kind):
+    """The Jacobian, P and the screened Schur part live on the constrained pattern cut to the
+    component blocks their forms couple (porodolfinx.sparsity). Assembled again into the full
+    pattern (dolfinx_mpc's) they must be equal entry by entry, on fewer entries (P: under 35 %,
+    the Jacobian: under 60 %). Bug it catches: a mask that drops a block (e.g. P's u_f-u_s, the
+    Jacobian's mu-u): PETSc then allocates the entries outside the cut pattern."""
+    import dolfinx_mpc
 
     stepper = advance(box_config(kind, 2, 6, "block"), steps=1)
     block = stepper.block
     block.assemble(stepper._assemble_matrix)  # at the final state (Newton's last update came after)
-    pairs = [(block.P_form, block.P)]
+    stepper._assemble_matrix(stepper.J, stepper.A)
+    pairs = [(stepper.J, stepper.A, 0.6), (block.P_form, block.P, 0.35)]
     if block.doubly:
-        pairs.append((block.screened_form, block.screened_full))
-    for form, cut in pairs:
-        full = stepper.A.duplicate()
-        stepper._assemble_matrix(form, full)
+        pairs.append((block.screened_form, block.screened_full, 0.35))
+    for form, cut, share in pairs:
+        full = dolfinx_mpc.assemble_matrix(form, stepper.mpc, bcs=stepper.bcs)
         scale = full.norm(PETSc.NormType.FROBENIUS)
         full.axpy(-1.0, cut, structure=PETSc.Mat.Structure.SUBSET_NONZERO_PATTERN)
         assert scale > 0 and full.norm(PETSc.NormType.FROBENIUS) <= 1e-14 * scale
-        assert cut.getInfo()["nz_used"] < 0.6 * stepper.A.getInfo()["nz_used"]
+        assert cut.getInfo()["nz_used"] < share * full.getInfo()["nz_used"]
+    assert stepper.pattern_growth == 0  # no entry fell outside the cut patterns
 
 
 def test_kept_preconditioner_gives_the_same_steps():
