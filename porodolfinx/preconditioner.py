@@ -47,14 +47,14 @@ T^T A T is [[F + K, F], [F, F + S]] where beta = 1: the solid block then carries
 mixture's inertia and elasticity, not the friction. beta = K / (F + K) node by node (from
 the diagonal entries), so free water (K = 0) keeps its variables (there the viscous F would
 couple w and u_s). Coarse 2D pumping sneeze, 2 ranks, ostia closed (friction 1000 times
-the tissue's): 64 instead of 121 Krylov iterations per Newton iteration (exact velocity
+the tissue's): 64.5 instead of 128.8 Krylov iterations per Newton iteration (exact velocity
 solves, serial: 31), open 28 as before (benchmarks/results/friction_transform.md). In the
-coarse 3D sneeze (1.5 cells across the wall) 137 instead of 142 with the ostia closed; with
-exact velocity solves the closed steps still take 60-86 per Newton iteration there (100-190
-with the AMG, 15-30 open), so in 3D the other splits share the cost (issue 13). It is
-off in 3D: four runs of that first cycle with it gave 88.6 Krylov iterations per Newton
-iteration three times and 94.7 once (90.7 without, three times), a gain within its own
-run-to-run spread.
+coarse 3D sneeze (1.5 cells across the wall) 131.8 against 131.4 without it with the ostia
+closed, and the run 12 % slower; with exact velocity solves the closed steps still take
+60-86 per Newton iteration there (100-190 with the AMG, 15-30 open), so in 3D the other
+splits share the cost (issue 13). It is off in 3D (on the full patterns four runs of that
+first cycle with it gave 88.6 Krylov iterations per Newton iteration three times and 94.7
+once, 90.7 without, three times: a gain within its own run-to-run spread).
 
 P and the screened Schur part, like the Jacobian, are assembled on the constrained pattern
 cut to the component blocks their forms couple (:mod:`porodolfinx.sparsity`): P holds no
@@ -112,9 +112,8 @@ def block_options(newton_atol: float, dim: int, rtol: float = 1e-8) -> dict[str,
     options["fieldsplit_velocity_nodal_ksp_type"] = "preonly"
     options.update({f"fieldsplit_velocity_nodal_{key}": value for key, value in amg.items()})
     # the velocity block in the variables (u_f - beta u_s, u_s) (module docstring; coarse sneezes
-    # with the ostia closed, benchmarks/results/friction_transform.md): 2D 64 instead of 121
-    # Krylov iterations per Newton iteration; 3D 137 instead of 142, within what repeated 3D
-    # runs with it varied (88.6 three times, 94.7 once per Newton iteration over the first cycle; 90.7 without)
+    # with the ostia closed, benchmarks/results/friction_transform.md): 2D 64.5 instead of 128.8
+    # Krylov iterations per Newton iteration; 3D 131.8 against 131.4, the run 12 % slower
     options["fieldsplit_velocity_friction_transform"] = "true" if dim == 2 else "false"
     if dim == 3:
         # two sweeps of l1-scaled hybrid Gauss-Seidel: 15-16 instead of 22-26 iterations on the

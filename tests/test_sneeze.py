@@ -106,6 +106,8 @@ def test_pump_drives_a_resting_flow_and_inflates_against_the_closed_osculum(pump
     assert on_cycle["inflation_volume_increase"] > 0.04 * s["sponge_volume"][0], on_cycle
     assert off_cycle["inflation_volume_increase"] < 0, off_cycle
     assert min(s["osculum_tension"].min(), s["wall_tension"].min()) >= 0
+    # the pump's, valves' and plug's couplings lie inside the sampled component blocks
+    assert pumping.stepper.pattern_growth == coarse.stepper.pattern_growth == 0
 
 
 def test_the_plug_stays_in_the_osculum(tmp_path_factory):
@@ -197,6 +199,7 @@ def test_quarter_3d_sponge_takes_a_step(tmp_path_factory):
     s = result.series
     assert np.abs(s["solid_volume"] - s["solid_volume"][0]).max() < 1e-3 * s["solid_volume"][0]
     assert s["sponge_volume"][-1] < (1 - 1e-3) * s["sponge_volume"][0], s["sponge_volume"]  # 0.27 %
+    assert result.stepper.pattern_growth == 0  # the ring's and mirror planes' couplings were sampled
 
 
 def test_zero_activation_stays_at_rest(tmp_path_factory):
