@@ -164,9 +164,6 @@ class CutPattern:
         del graph, pattern
         release_freed_memory()  # the builder's row lists, freed
 
-    def nonzeros(self) -> int:
-        return self.comm.allreduce(int(self.offsets[self.owned]))
-
     def matrix(self, coupled: np.ndarray, component: np.ndarray) -> PETSc.Mat:
         """A zero AIJ matrix on the pattern's entries (r, c) with ``coupled[component[r],
         component[c]]`` or r = c (Dirichlet and constrained rows keep their diagonal)."""

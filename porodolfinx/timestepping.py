@@ -610,14 +610,16 @@ class TimeStepper:
         return ""
 
     def _assemble_matrix(self, form, matrix) -> None:
-        matrix.zeroEntries()
-        dolfinx_mpc.assemble_matrix(form, self.mpc, bcs=self.bcs, A=matrix)
         # a nonzero outside the sampled component blocks (porodolfinx.sparsity) is allocated on
         # insertion: correct, but it means the sampling missed a coupling; say so once
+        known = self._matrix_entries.get(matrix.handle)
+        if known is None:  # the pattern as created, before its first assembly
+            known = int(matrix.getInfo(PETSc.Mat.InfoType.GLOBAL_SUM)["nz_used"])
+        matrix.zeroEntries()
+        dolfinx_mpc.assemble_matrix(form, self.mpc, bcs=self.bcs, A=matrix)
         entries = int(matrix.getInfo(PETSc.Mat.InfoType.GLOBAL_SUM)["nz_used"])
-        known = self._matrix_entries.setdefault(matrix.handle, entries)
+        self._matrix_entries[matrix.handle] = entries
         if entries > known:
-            self._matrix_entries[matrix.handle] = entries
             if not self.pattern_growth:
                 root_print(f"porodolfinx: warning: {entries - known} matrix entries fell outside the component "
                            "blocks found by sampling the forms' kernels (porodolfinx.sparsity); PETSc allocated "

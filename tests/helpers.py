@@ -26,3 +26,16 @@ def clean_env() -> dict[str, str]:
     env.update(PYTHONPATH=REPO + os.pathsep + env.get("PYTHONPATH", ""),
                OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
     return env
+
+
+def cut_against_full(stepper, form, cut) -> tuple[float, float, float]:
+    """(|full|, |full - cut|, nonzeros of full), Frobenius norms: ``form`` assembled into the cut
+    matrix (the stepper's way) and into one on dolfinx_mpc's full pattern, at the stepper's state."""
+    import dolfinx_mpc
+    from petsc4py import PETSc
+
+    stepper._assemble_matrix(form, cut)
+    full = dolfinx_mpc.assemble_matrix(form, stepper.mpc, bcs=stepper.bcs)
+    scale = full.norm(PETSc.NormType.FROBENIUS)
+    full.axpy(-1.0, cut, structure=PETSc.Mat.Structure.SUBSET_NONZERO_PATTERN)
+    return scale, full.norm(PETSc.NormType.FROBENIUS), full.getInfo()["nz_used"]

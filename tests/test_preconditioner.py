@@ -8,7 +8,7 @@ import sys
 
 import numpy as np
 import pytest
-from helpers import REPO, observed_orders
+from helpers import REPO, cut_against_full, observed_orders
 from mpi4py import MPI
 from petsc4py import PETSc
 
@@ -154,21 +154,15 @@ def test_matrices_hold_every_entry_of_their_forms(kind):
     pattern (dolfinx_mpc's) they must be equal entry by entry, on fewer entries (P: under 35 %,
     the Jacobian: under 60 %). Bug it catches: a mask that drops a block (e.g. P's u_f-u_s, the
     Jacobian's mu-u): PETSc then allocates the entries outside the cut pattern."""
-    import dolfinx_mpc
-
     stepper = advance(box_config(kind, 2, 6, "block"), steps=1)
     block = stepper.block
-    block.assemble(stepper._assemble_matrix)  # at the final state (Newton's last update came after)
-    stepper._assemble_matrix(stepper.J, stepper.A)
-    pairs = [(stepper.J, stepper.A, 0.6), (block.P_form, block.P, 0.35)]
+    pairs = [(stepper.J, stepper.A, 0.6), (block.P_form, block.P, 0.35)]  # at the final state
     if block.doubly:
         pairs.append((block.screened_form, block.screened_full, 0.35))
     for form, cut, share in pairs:
-        full = dolfinx_mpc.assemble_matrix(form, stepper.mpc, bcs=stepper.bcs)
-        scale = full.norm(PETSc.NormType.FROBENIUS)
-        full.axpy(-1.0, cut, structure=PETSc.Mat.Structure.SUBSET_NONZERO_PATTERN)
-        assert scale > 0 and full.norm(PETSc.NormType.FROBENIUS) <= 1e-14 * scale
-        assert cut.getInfo()["nz_used"] < share * full.getInfo()["nz_used"]
+        scale, difference, full_nonzeros = cut_against_full(stepper, form, cut)
+        assert scale > 0 and difference <= 1e-14 * scale
+        assert cut.getInfo()["nz_used"] < share * full_nonzeros
     assert stepper.pattern_growth == 0  # no entry fell outside the cut patterns
 
 

@@ -1,12 +1,12 @@
 """Matrices on the component blocks their forms couple (porodolfinx.sparsity), serial and on 2 ranks."""
 
-import dolfinx_mpc
 import numpy as np
 import ufl
 from dolfinx import fem, mesh
 from mpi4py import MPI
 from petsc4py import PETSc
 
+from helpers import cut_against_full
 from porodolfinx.sparsity import component_of_dof, coupled_components
 
 COMM = MPI.COMM_WORLD
@@ -48,23 +48,13 @@ def test_coupled_components_of_a_form_of_known_structure():
     assert np.array_equal(coupled, expected), np.argwhere(coupled != expected)
 
 
-def _cut_against_full(stepper, form, cut) -> tuple[float, float]:
-    """(|full|, |full - cut|) in the Frobenius norm: ``form`` assembled into the cut matrix and
-    into one on dolfinx_mpc's full pattern, at the stepper's state."""
-    stepper._assemble_matrix(form, cut)
-    full = dolfinx_mpc.assemble_matrix(form, stepper.mpc, bcs=stepper.bcs)
-    scale = full.norm(PETSc.NormType.FROBENIUS)
-    full.axpy(-1.0, cut, structure=PETSc.Mat.Structure.SUBSET_NONZERO_PATTERN)
-    return scale, full.norm(PETSc.NormType.FROBENIUS), full.getInfo()["nz_used"]
-
-
 def test_jacobian_under_the_plate_constraint_holds_every_entry():
     """The Mandel column's rigid plate makes u_f . n a slave of u_s . n: the constraint moves
     the fluid label's couplings with u_f onto u_s, a block the form itself does not couple.
     Assembled after two steps, the cut Jacobian must equal the full-pattern one entry by entry,
     on fewer than 60 % of its entries, none allocated outside the cut pattern. Bug it catches:
     the constraint closure left out (PETSc then allocates the (phi, u_s) entries the constraint
-    moves outside the pattern: 71 entries, serial and on 2 ranks)."""
+    moves outside the pattern: 98 entries, serial and on 2 ranks)."""
     from porodolfinx.column import ColumnBox
     from porodolfinx.verification import mandel_config
 
@@ -72,7 +62,7 @@ def test_jacobian_under_the_plate_constraint_holds_every_entry():
     assert stepper.mpc.num_local_slaves > 0 or COMM.size > 1
     for _ in range(2):
         stepper.step()
-    scale, difference, full_nonzeros = _cut_against_full(stepper, stepper.J, stepper.A)
+    scale, difference, full_nonzeros = cut_against_full(stepper, stepper.J, stepper.A)
     assert scale > 0 and difference <= 1e-14 * scale
     assert stepper.A.getInfo()["nz_used"] < 0.6 * full_nonzeros
     assert stepper.pattern_growth == 0
