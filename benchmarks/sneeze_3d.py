@@ -3,7 +3,7 @@
 Each size factor runs the first cycle of the protocol of ``porodolfinx sneeze --dim 3`` (rest
 and one inflation-contraction cycle; its defaults otherwise,
 porodolfinx.cli.DEFAULT_3D: a quarter of the bath with mirror planes, dt = 60 s, the block
-solver with a kept preconditioner and exact Newton; size factor 1 is the default mesh) in
+solver set up afresh at every Newton iteration, exact Newton; size factor 1 is the default mesh) in
 this process group, e.g. on 2 ranks:
 
     mpirun -n 2 /usr/bin/python3 benchmarks/sneeze_3d.py [--factors 2 1.4 1] [--output FILE.json]

@@ -443,7 +443,9 @@ class SolverConfig:
     when a solve fails (then the solve is retried once).
     linear_rtol (block solver): the Krylov solve's relative tolerance. Newton still stops on
     its own residual tolerance, so a looser one (an inexact Newton) costs no accuracy, only
-    Newton iterations once it no longer contracts them.
+    Newton iterations once it no longer contracts them. The solve also stops at an absolute
+    0.3 atol (:data:`porodolfinx.preconditioner.LINEAR_ATOL_FRACTION`), and solves down to it
+    where the relative target alone would leave Newton's residual just above atol.
     """
 
     atol: float = 1e-16

@@ -79,19 +79,23 @@ from .forms import Fields
 SPLITS_DOUBLY = ("labels", "velocity", "mu")
 SPLITS_COMPRESSIBLE = ("labels", "p", "velocity")
 FIELDS_OF_SPLIT = {"labels": (0, 1), "velocity": (2, 3), "mu": (4,), "p": (4,)}
+# the Krylov solve's absolute tolerance over Newton's atol: the update it gives brings Newton's
+# residual below atol; at 0.01, the 3D sneeze's closed-ostia steps spent about 290 of their
+# 400 Krylov iterations on the last Newton iteration's solve, grinding to 1e-13
+LINEAR_ATOL_FRACTION = 0.3
 SCREENING_FLOOR = 1e-8  # B >= this times d1 (1 - c_inf/c0 without viscosity; at 0 the screened part vanishes)
 
 
 def block_options(newton_atol: float, dim: int, rtol: float = 1e-8) -> dict[str, str]:
     """Tuned defaults of the block solver (keys relative to the Newton solver's prefix) on a
-    mesh of dimension ``dim``; the Krylov solve stops at ``rtol`` relative or at 1% of the
-    Newton tolerance ``newton_atol``."""
+    mesh of dimension ``dim``; the Krylov solve stops at ``rtol`` relative or at
+    :data:`LINEAR_ATOL_FRACTION` of the Newton tolerance ``newton_atol``."""
     # classical coarsening and interpolation: with HMIS, ext+i and aggressive coarsening the
     # counts grew 14% per refinement in 2D, with these 9% (benchmarks/preconditioner.py)
     amg = {"pc_type": "hypre", "pc_hypre_type": "boomeramg", "pc_hypre_boomeramg_strong_threshold": "0.5",
            "pc_hypre_boomeramg_coarsen_type": "Falgout", "pc_hypre_boomeramg_interp_type": "classical",
            "pc_hypre_boomeramg_agg_nl": "0"}
-    options = {"ksp_type": "fgmres", "ksp_rtol": f"{rtol:g}", "ksp_atol": f"{0.01 * newton_atol:g}",
+    options = {"ksp_type": "fgmres", "ksp_rtol": f"{rtol:g}", "ksp_atol": f"{LINEAR_ATOL_FRACTION * newton_atol:g}",
                "ksp_max_it": "300",
                "ksp_gmres_restart": "150", "pc_type": "fieldsplit", "pc_fieldsplit_type": "multiplicative",
                "pc_fieldsplit_off_diag_use_amat": "true"}  # the true couplings in the triangular sweep

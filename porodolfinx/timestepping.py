@@ -199,6 +199,7 @@ class TimeStepper:
                 defaults[key] = None
         self.ksp.setOperators(self.A, self.block.P if self.block else self.A)
         self.ksp.setFromOptions()
+        self._krylov_tolerances = self.ksp.getTolerances()[:2]  # (rtol, atol) as configured
         pc = self.ksp.getPC()
         if self.block is not None and pc.getType() == "fieldsplit":
             # set by the user: in the database, and not one of our defaults
@@ -586,6 +587,7 @@ class TimeStepper:
         start = time.perf_counter()
         if self.block is not None:
             self.block.failure = ""  # a retried step must not report an earlier inner failure
+            self._set_krylov_tolerance()
         try:
             self.ksp.solve(self.b, self.dx_vec)
             if self.block is not None:
@@ -608,6 +610,17 @@ class TimeStepper:
                     f"{self.ksp.getResidualNorm():.3e}, rtol {self.ksp.getTolerances()[0]:.1e})"
                     + mumps_failure(self.ksp.getPC()))
         return ""
+
+    def _set_krylov_tolerance(self) -> None:
+        """A Krylov solve whose relative target would land between its absolute tolerance and
+        Newton's atol is taken down to the absolute one (a fraction of Newton's atol), so that
+        the update ends the Newton loop instead of leaving it just above atol for one more
+        iteration (a Jacobian, a preconditioner set-up and a solve)."""
+        rtol, atol = self._krylov_tolerances
+        residual = self.b.norm()
+        if atol < rtol * residual < self.cfg.solver.atol:
+            rtol = 0.0
+        self.ksp.setTolerances(rtol=rtol)
 
     def _assemble_matrix(self, form, matrix) -> None:
         # a nonzero outside the sampled component blocks (porodolfinx.sparsity) is allocated on

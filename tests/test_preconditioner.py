@@ -258,6 +258,42 @@ def test_krylov_stopped_at_max_it_gives_an_inexact_newton_step():
     assert np.abs(capped.w.x.array - direct.w.x.array).max() <= 1e-8 * scale
 
 
+def test_krylov_solve_that_can_end_newton_goes_below_its_atol():
+    """A Newton residual r whose Krylov target rtol r (1e-8 r) would land between the Krylov
+    solve's absolute tolerance (LINEAR_ATOL_FRACTION atol) and Newton's atol is solved down to
+    the absolute tolerance, so that the update ends Newton. The state of a converged step, its
+    multiplier perturbed by a smooth periodic field that is zero at mu's pin (the residual is
+    linear in it), sized so that rtol r is 0.35-0.95 atol: one Newton iteration each time, the
+    Krylov residual at most 0.3 atol = 3e-11. Bug it catches: the relative target kept (at 0.85
+    atol the Krylov residual is 3.2e-11; in the 3D sneeze such a solve left Newton at 1.4e-11
+    against its 1e-11, costing one more iteration, Jacobian and preconditioner set-up)."""
+    from porodolfinx.preconditioner import LINEAR_ATOL_FRACTION
+
+    cfg = box_config("doubly_incompressible", 2, 8, "block")
+    stepper = advance(cfg, steps=1)
+    space, mu_dofs = stepper.collapsed[4]
+    x, y = space.tabulate_dof_coordinates()[:, :2].T
+    length = cfg.domain.L
+    # periodic in x on [-L, L): the images of a node get the same value
+    shape = np.cos(np.pi * x / length) + 0.3 * np.sin(2 * np.pi * x / length) * np.cos(2 * np.pi * y)
+    (pin, owned_pins), = [bc.dof_indices() for bc in stepper.bcs]  # the box's one condition: mu's pin
+    shape -= COMM.allreduce(shape[np.isin(mu_dofs, pin[:owned_pins])].sum())  # zero there
+    converged = stepper.w.x.array.copy()
+
+    def perturbed_residual(scale: float) -> float:
+        stepper.w.x.array[:] = converged
+        stepper.w.x.array[mu_dofs] += scale * shape
+        return stepper._assemble_residual()
+
+    unit = perturbed_residual(1.0)
+    for share in np.linspace(0.35, 0.95, 7):  # of atol, the relative target rtol r
+        residual = perturbed_residual(share * cfg.solver.atol / cfg.solver.linear_rtol / unit)
+        assert LINEAR_ATOL_FRACTION * cfg.solver.atol < cfg.solver.linear_rtol * residual < cfg.solver.atol
+        report = stepper._newton()
+        assert report.iterations == 1 and report.residual <= cfg.solver.atol, (share, report)
+        assert stepper.ksp.getResidualNorm() <= LINEAR_ATOL_FRACTION * cfg.solver.atol, share
+
+
 @pytest.mark.parametrize("inner, expected", [
     ("fieldsplit_mu_laplace_", "inner solve porodolfinx_newton_fieldsplit_mu_laplace_ failed: KSP reason DIVERGED_MAX_IT"),
     ("fieldsplit_labels_", "inner solve porodolfinx_newton_fieldsplit_labels_ failed: KSP reason DIVERGED_MAX_IT"),
@@ -280,8 +316,10 @@ def test_sneeze_with_block_solver_matches_mumps(tmp_path_factory):
     ring, the water's viscosity; at k = 1e-10 m^2, without the pump and the osculum's plug, as the
     3D defaults have them) over its first 120 s, with a
     fresh Jacobian each iteration as there: the block solver reproduces the MUMPS run's volumes to
-    1e-7 of their size (both Newtons stop at 1e-11; measured 3.4e-8 on 2 ranks, the water that left
-    the tissue). With the kept
+    2e-6 of their size. Both Newtons stop at 1e-11, the block solver's residual ending at up to
+    its Krylov tolerance 0.3 atol against MUMPS's round-off; measured on the water that left the
+    tissue: 5.9e-7 serial, 1.5e-7 on 2 ranks (3.4e-8 when the Krylov solve went on to 0.01 atol).
+    With the kept
     Jacobian the first step took 20 Newton iterations at the block solver's floor, and one CI
     machine's 2-rank run stopped there."""
     from porodolfinx.sneeze import run_sneeze
@@ -300,7 +338,7 @@ def test_sneeze_with_block_solver_matches_mumps(tmp_path_factory):
         assert runs[solver].completed, f"{solver}: {runs[solver].message}"
     for key in ("expelled_volume", "sponge_volume", "solid_volume", "water_left_tissue"):
         block, direct = (np.asarray(runs[s].series[key]) for s in ("block", "mumps"))
-        assert np.abs(block - direct).max() <= 1e-7 * np.abs(direct).max(), key
+        assert np.abs(block - direct).max() <= 2e-6 * np.abs(direct).max(), key
 
 
 def test_block_solver_takes_the_plug_closing(tmp_path_factory):
