@@ -80,8 +80,8 @@ SPLITS_DOUBLY = ("labels", "velocity", "mu")
 SPLITS_COMPRESSIBLE = ("labels", "p", "velocity")
 FIELDS_OF_SPLIT = {"labels": (0, 1), "velocity": (2, 3), "mu": (4,), "p": (4,)}
 # the Krylov solve's absolute tolerance over Newton's atol: the update it gives brings Newton's
-# residual below atol; at 0.01, the 3D sneeze's closed-ostia steps spent about 290 of their
-# 400 Krylov iterations on the last Newton iteration's solve, grinding to 1e-13
+# residual below atol; at 0.01, the coarse 3D sneeze's closed-ostia steps spent about 290 of
+# their 400 Krylov iterations on the last Newton iteration's solve, grinding to 1e-13
 LINEAR_ATOL_FRACTION = 0.3
 SCREENING_FLOOR = 1e-8  # B >= this times d1 (1 - c_inf/c0 without viscosity; at 0 the screened part vanishes)
 
