@@ -12,7 +12,20 @@ preconditioning matrix P assembled from its own forms:
   its rates, theta the new level's weight in the state the other terms are evaluated at:
   1/dt and 1/2 for the midpoint rule, a0/dt and 1 for BDF2, :mod:`porodolfinx.schemes`).
   This carries the elastic stiffness (theta^2/c) C, the friction and the inertia, and is
-  solved by algebraic multigrid;
+  solved by algebraic multigrid.
+  Transported labels (``fieldsplit_velocity_label_transport``, on in 2D): that update leaves
+  out the transport of the increment, c delta xi + theta (grad delta xi u_s + H delta u_s) = 0,
+  which matters where a step moves the solid by a fair part of a cell (lag |u_s| / h, lag =
+  theta/c), so at large dt on fine meshes. In the variable y = -delta xi / lag the update is
+  exact and local, delta u_s = H^-1 (y + lag grad y u_s): the velocity block of P is the
+  Jacobian's with delta xi = -lag y and that delta u_s (unknowns u_f and y), solved by the same
+  AMG, and delta u_s = M^-1 B y after it (B the form of that map, M the mass matrix; CG with
+  Jacobi, ``fieldsplit_velocity_mass_``). With exact block solves this is the label block's
+  exact Schur complement up to the mass projection: walled 2D box, dt = 1e4, 8 cells, 6-7
+  GMRES iterations against 6-7 with the exact Schur complement and 13-45 with the update
+  (scipy, dense). With the AMG and the exact 2D label solve: 8.2, 9.2 and 11.1 Krylov iterations
+  per Newton iteration on 8, 16 and 32 cells, where the update gave 23.6, 44.2 and 81.2
+  (benchmarks/results/preconditioner_walls.md);
 * mu (doubly incompressible): the Schur complement of the constraint
   div(g u_f + (1-g) u_s) = 0 (`eq_incompress_constraint`). With the local velocity block
   A = [[rho_f g c + theta K + v k^2, -theta K], [-theta K, rho_s c + theta K + e k^2]],
@@ -83,6 +96,11 @@ FIELDS_OF_SPLIT = {"labels": (0, 1), "velocity": (2, 3), "mu": (4,), "p": (4,)}
 # residual below atol; at 0.01, the coarse 3D sneeze's closed-ostia steps spent about 290 of
 # their 400 Krylov iterations on the last Newton iteration's solve, grinding to 1e-13
 LINEAR_ATOL_FRACTION = 0.3
+# the velocity split in the transported-label variable up to this dimension: in the coarse 3D
+# sneeze (first cycle, 2 ranks) its mass solve made the run 20 % slower for a Krylov count within
+# the run-to-run spread (3326-3868 against 3487-3904), the solid's steps there being a small
+# fraction of a cell
+LABEL_TRANSPORT_MAX_DIM = 2
 SCREENING_FLOOR = 1e-8  # B >= this times d1 (1 - c_inf/c0 without viscosity; at 0 the screened part vanishes)
 
 
@@ -112,7 +130,16 @@ def block_options(newton_atol: float, dim: int, rtol: float = 1e-8) -> dict[str,
     # 59 and 146 instead of 43 and 119 at 1e2 and 1e3
     options.update({"fieldsplit_labels_ksp_type": "gmres", "fieldsplit_labels_ksp_rtol": "1e-2",
                     "fieldsplit_labels_ksp_max_it": "100"})
+    if dim <= 2:
+        # an exact label solve (MUMPS): at steps of many cells' travel (CFL ~ 1/h) GMRES with
+        # ILU(0) falls behind (walled box at dt = 1e4, 32 cells: 51.5 instead of 11.1 Krylov
+        # iterations per Newton iteration; the 2D sponge's closed-ostia step did not converge)
+        options.update({"fieldsplit_labels_ksp_type": "preonly", "fieldsplit_labels_pc_type": "lu",
+                        "fieldsplit_labels_pc_factor_mat_solver_type": "mumps"})
     options["fieldsplit_velocity_ksp_type"] = "preonly"
+    # delta u_s from the transported-label variable y: a mass solve (module docstring)
+    options.update({"fieldsplit_velocity_mass_ksp_type": "cg", "fieldsplit_velocity_mass_pc_type": "jacobi",
+                    "fieldsplit_velocity_mass_ksp_rtol": "1e-6", "fieldsplit_velocity_mass_ksp_max_it": "100"})
     options["fieldsplit_velocity_nodal_ksp_type"] = "preonly"
     options.update({f"fieldsplit_velocity_nodal_{key}": value for key, value in amg.items()})
     # the velocity block in the variables (u_f - beta u_s, u_s) (module docstring; coarse sneezes
@@ -306,6 +333,36 @@ class NodalVelocity:
         y.array[self.row_order] = self.y.array_r
 
 
+class TransportedLabelVelocity:
+    """PCPYTHON context for the velocity split with the labels' transport: ``inner`` solves P's
+    velocity block, whose solid unknown is y = -delta xi / lag, then delta u_s = M^-1 B y
+    (module docstring); ``transform`` is [B, M] on the u_s rows, at local ``positions`` of the split."""
+
+    def __init__(self, inner, transform, positions: np.ndarray, prefix: str, owner):
+        self.inner = inner
+        self.transform = transform  # refreshed in place by the owner's assemble()
+        self.positions = positions
+        self.owner = owner
+        B, M = transform
+        self.ksp = _configured_ksp(prefix, B.getComm())
+        self.y, self.rhs = B.createVecs()
+        self.solid = M.createVecLeft()
+
+    def setUp(self, pc):
+        self.inner.setUp(pc)
+        self.ksp.setOperators(self.transform[1])
+        self.ksp.setUp()
+
+    def apply(self, pc, x, y):
+        self.inner.apply(pc, x, y)
+        B, _ = self.transform
+        self.y.array[:] = y.array_r[self.positions]
+        B.mult(self.y, self.rhs)
+        self.ksp.solve(self.rhs, self.solid)
+        _check_inner(self.ksp, self.owner)
+        y.array[self.positions] = self.solid.array_r
+
+
 class BlockPreconditioner:
     """The preconditioning matrix, index sets and sub-solvers of one :class:`TimeStepper`."""
 
@@ -317,6 +374,12 @@ class BlockPreconditioner:
         mid = stepper.evaluation_state()
         self.scheme = stepper.scheme
         schur = self._schur_coefficients(model, mid) if self.doubly else None
+        # the velocity split in the transported-label variable (module docstring); read here, as
+        # P's form depends on it: the command line's option, else on up to 2D
+        self.label_transport = PETSc.Options().getBool(
+            stepper.cfg.solver.prefix + "newton_fieldsplit_velocity_label_transport", model.dim <= LABEL_TRANSPORT_MAX_DIM)
+        self.transform_forms = (self._velocity_transform_forms(model, stepper.w.function_space, mid)
+                                if self.label_transport else None)
         self.P_form = fem.form(self._preconditioner_form(model, stepper.jacobian, mid, schur))
         self.screened_form = fem.form(self._screened_form(model, stepper.w.function_space, schur)) if self.doubly else None
         self.viscous_form = None  # the lumped mass weighted by 1/w of the Schur's viscous part
@@ -325,9 +388,12 @@ class BlockPreconditioner:
             self.viscous_form = fem.form(schur[3] * q * model.dx)
         self.local_rows = {split: stepper.owned_dofs(FIELDS_OF_SPLIT[split]) for split in self.splits}
         start = stepper.W.dofmap.index_map.local_range[0] * stepper.W.dofmap.index_map_bs
-        # owned global rows of each split (sorted, as MPIAIJ sub-matrices need)
+        # owned global rows of each split, and of u_s for the velocity transform (sorted, as MPIAIJ
+        # sub-matrices need)
         self.index_sets = {split: PETSc.IS().createGeneral((rows + start).astype(PETSc.IntType), comm=stepper.comm)
                            for split, rows in self.local_rows.items()}
+        self.is_solid_velocity = PETSc.IS().createGeneral((stepper.owned_dofs((3,)) + start).astype(PETSc.IntType),
+                                                          comm=stepper.comm)
         self.failure = ""  # set by an inner solve that failed
         self.split_solvers = {}  # name -> KSP, once configure() has defined the splits
 
@@ -350,12 +416,18 @@ class BlockPreconditioner:
         d_xi, d_phi, d_uf, d_us, d_lam = ufl.split(trial)
         eta_s, eta_f, v_f, v_s, q = ufl.split(test)
         dt = model.dt
-        # the linearised label update of one step, with the transport of the increment left out:
-        # c delta xi + theta grad X delta u_s = 0 (c the rate's factor of the new level, theta the
-        # new level's weight in the evaluated state; midpoint: 1/dt and 1/2)
+        # the linearised label update of one step: c delta xi + theta (grad delta xi u_s + H delta u_s)
+        # = 0 (c the rate's factor of the new level, theta the new level's weight in the evaluated
+        # state; midpoint: 1/dt and 1/2)
         lag = self.scheme.new_weight / self.scheme.new_coefficient(dt)
-        xi_eliminated = -lag * model.solid(mid).H * d_us
-        phi_eliminated = -lag * model.fluid(mid).H * d_uf
+        phi_eliminated = -lag * model.fluid(mid).H * d_uf  # the transport of delta phi left out
+        if self.label_transport:
+            # in the variable y = -delta xi / lag (the u_s slot of the trial function) the update
+            # is exact and local: delta u_s = H^-1 (y + lag grad y u_s) (solid_velocity_of)
+            xi_eliminated = -lag * d_us
+            d_us = self.solid_velocity_of(model, mid, d_us)
+        else:  # the transport of delta xi left out: delta xi = -lag H delta u_s
+            xi_eliminated = -lag * model.solid(mid).H * d_us
         labels_only = self._components(dim, (d_xi, d_phi, None, None, None))
         form = ufl.replace(J, {trial: labels_only, test: self._components(dim, (eta_s, eta_f, None, None, None))})
         velocity_rows = self._components(dim, (None, None, v_f, v_s, None))
@@ -372,6 +444,19 @@ class BlockPreconditioner:
             c0 = schur[0]
             form += c0 * ufl.inner(ufl.grad(d_lam), ufl.grad(q)) * model.dx
         return form
+
+    def solid_velocity_of(self, model, mid: Fields, y):
+        """The solid velocity increment H^-1 (y + lag grad y u_s) of the transported-label
+        variable y = -delta xi / lag (lag = theta / c; `evolution_X` linearised)."""
+        lag = self.scheme.new_weight / self.scheme.new_coefficient(model.dt)
+        return ufl.inv(model.solid(mid).H) * (y + lag * ufl.grad(y) * mid.u_s)
+
+    def _velocity_transform_forms(self, model, W, mid: Fields):
+        """(B, M): int v_s . (H^-1 (y + lag grad y u_s)) and the u_s mass matrix, so that
+        delta u_s = M^-1 B y."""
+        y, v_s = ufl.TrialFunctions(W)[3], ufl.TestFunctions(W)[3]
+        return (fem.form(ufl.inner(self.solid_velocity_of(model, mid, y), v_s) * model.dx),
+                fem.form(ufl.inner(y, v_s) * model.dx))
 
     def _schur_coefficients(self, model, mid):
         """(c0, mass and Laplacian coefficients of the screened part, the weight 1/w of the
@@ -415,6 +500,13 @@ class BlockPreconditioner:
         stepper = self.stepper
         self.P = pattern.matrix(stepper.coupled_blocks(self.P_form), stepper.component)
         self.screened_full = self.screened = self.viscous = None
+        self.transform_full = self.transform = None  # (B, M) on W, and on the u_s rows
+        if self.transform_forms is not None:
+            is_us = self.is_solid_velocity
+            self.transform_full = [pattern.matrix(stepper.coupled_blocks(form), stepper.component)
+                                   for form in self.transform_forms]
+            self.transform = [full.createSubMatrix(is_us, is_us) for full in self.transform_full]
+            self.mass_assembled = False
         if self.doubly:
             self.screened_full = pattern.matrix(stepper.coupled_blocks(self.screened_form), stepper.component)
             is_mu = self.index_sets["mu"]
@@ -427,8 +519,15 @@ class BlockPreconditioner:
         return self.P
 
     def assemble(self, assemble_into):
-        """Re-assemble P (and the screened part) at the current state."""
+        """Re-assemble P (and the screened part, and B of the velocity transform) at the current
+        state (M of the transform, a mass matrix, once)."""
         assemble_into(self.P_form, self.P)
+        if self.transform_full is not None:
+            for k in (0, 1) if not self.mass_assembled else (0,):
+                assemble_into(self.transform_forms[k], self.transform_full[k])
+                self.transform_full[k].createSubMatrix(self.is_solid_velocity, self.is_solid_velocity,
+                                                       submat=self.transform[k])
+            self.mass_assembled = True
         if self.doubly:
             assemble_into(self.screened_form, self.screened_full)
             self.screened_full.createSubMatrix(self.index_sets["mu"], self.index_sets["mu"], submat=self.screened)
@@ -465,9 +564,14 @@ class BlockPreconditioner:
             sub.setType("python")
             row_order, column_map = self._nodal_velocity_order(self.stepper)
             transform = PETSc.Options().getBool(prefix + "fieldsplit_velocity_friction_transform", False)
-            sub.setPythonContext(NodalVelocity(row_order, column_map, 2 * self.stepper.msh.geometry.dim,
-                                               prefix + "fieldsplit_velocity_nodal_", self.stepper.comm, self,
-                                               friction_transform=transform))
+            nodal = NodalVelocity(row_order, column_map, 2 * self.stepper.msh.geometry.dim,
+                                  prefix + "fieldsplit_velocity_nodal_", self.stepper.comm, self,
+                                  friction_transform=transform)
+            if self.transform is not None:
+                positions = np.searchsorted(self.local_rows["velocity"], self.stepper.owned_dofs((3,)))
+                nodal = TransportedLabelVelocity(nodal, self.transform, positions,
+                                                 prefix + "fieldsplit_velocity_mass_", self)
+            sub.setPythonContext(nodal)
 
     def check_splits(self) -> None:
         """Raise :class:`InnerSolveError` if a split's own solve failed. (PETSc lets a split

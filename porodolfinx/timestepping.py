@@ -615,10 +615,11 @@ class TimeStepper:
         """A Krylov solve whose relative target would land between its absolute tolerance and
         Newton's atol is taken down to the absolute one (a fraction of Newton's atol), so that
         the update ends the Newton loop instead of leaving it just above atol for one more
-        iteration (a Jacobian, a preconditioner set-up and a solve)."""
+        iteration (a Jacobian, a preconditioner set-up and a solve). Without an absolute
+        tolerance (``ksp_atol 0``: every solve to its relative one) nothing changes."""
         rtol, atol = self._krylov_tolerances
         residual = self.b.norm()
-        if atol < rtol * residual < self.cfg.solver.atol:
+        if 0.0 < atol < rtol * residual < self.cfg.solver.atol:
             rtol = 0.0
         self.ksp.setTolerances(rtol=rtol)
 

@@ -106,6 +106,31 @@ def test_krylov_counts_do_not_grow_with_dt_in_a_walled_box(scheme):
     assert means[1e4] <= 1.5 * means[1e-2] and max(means.values()) <= KRYLOV_BOUND[3], means
 
 
+def test_quasi_static_krylov_counts_do_not_grow_with_the_mesh_in_2d():
+    """At dt = 1e4 elastic times (the sneeze's regime) the walled 2D box of the benchmark (BDF2,
+    2 steps, the Krylov solve's default floor at 0.3 of Newton's atol) takes as many Krylov
+    iterations per Newton iteration on 16 cells as on 8, within 25 %, and at most 10: measured
+    5.5 and 6.1 serial, 5.9 and 6.4 on 2 ranks (every solve to 1e-8, the benchmark: 8.2, 9.2,
+    and 11.1 on 32 cells). There a step moves the solid by about a cell, so the labels'
+    transport of their own increment matters. Bugs it catches: the velocity split without the
+    transported-label variable (the update delta xi = -lag H delta u_s, its transport left out:
+    15.3 and 25.1 serial; the benchmark 23.6, 44.2 and 81.2 on 32 cells), and the labels'
+    block solved by GMRES with ILU(0) instead of exactly (8.0 and 11.5: growth 1.44)."""
+    from porodolfinx.column import ColumnBox
+    from porodolfinx.driver import Driver
+
+    benchmark = walled_box_benchmark()
+    means = {}
+    for level in (8, 16):
+        spec = dict(benchmark.BASE, dim=2, level=level, solver="block", steps=2, sweep="dt_walls", scheme="bdf2",
+                    dt=1e4)
+        result = Driver(ColumnBox(benchmark.case_config(spec)), COMM, progress=False).run()
+        assert result.completed, result.message
+        its = result.stepper.linear_iterations
+        means[level] = sum(its) / len(its)
+    assert means[16] <= 1.25 * means[8] and max(means.values()) <= 10, means
+
+
 def test_water_viscosity_keeps_krylov_counts_in_a_walled_box():
     """With the water's viscosity (mu_f = 1: at dt = 1e4 its Stokes operator dominates the inertia
     and the friction in the velocity block) quasi-static steps still take at most twice the Krylov
@@ -294,15 +319,30 @@ def test_krylov_solve_that_can_end_newton_goes_below_its_atol():
         assert stepper.ksp.getResidualNorm() <= LINEAR_ATOL_FRACTION * cfg.solver.atol, share
 
 
+def test_krylov_solve_without_absolute_tolerance_stops_at_its_relative_one():
+    """With ``ksp_atol 0`` (every solve to its relative tolerance, as benchmarks/preconditioner.py
+    runs them) a box step's Krylov solves end at rtol in their usual 10-20 iterations. Bug it
+    catches: the rule that takes a solve able to end Newton down to its absolute tolerance
+    applied with that tolerance at 0, so that the solve went to ksp_max_it (300) every time and
+    was passed as an inexact Newton update."""
+    with petsc_options({"porodolfinx_newton_ksp_atol": 0.0}):
+        stepper = advance(box_config("doubly_incompressible", 2, 8, "block"), steps=1)
+    assert stepper.ksp.getTolerances()[1] == 0.0
+    assert stepper.ksp.getConvergedReason() == PETSc.KSP.ConvergedReason.CONVERGED_RTOL
+    assert 0 < max(stepper.linear_iterations) < 60, stepper.linear_iterations
+
+
 @pytest.mark.parametrize("inner, expected", [
     ("fieldsplit_mu_laplace_", "inner solve porodolfinx_newton_fieldsplit_mu_laplace_ failed: KSP reason DIVERGED_MAX_IT"),
     ("fieldsplit_labels_", "inner solve porodolfinx_newton_fieldsplit_labels_ failed: KSP reason DIVERGED_MAX_IT"),
 ])
 def test_failed_inner_solve_is_reported(inner, expected):
-    """An inner Krylov solve that cannot converge (one CG iteration to 1e-14) stops Newton
-    with its reason, and the state of the last good step is kept."""
+    """An inner Krylov solve that cannot converge (one Jacobi-preconditioned CG iteration to
+    1e-14; the 2D labels' default is an exact solve) stops Newton with its reason, and the state
+    of the last good step is kept."""
     keys = {f"porodolfinx_newton_{inner}{key}": value
-            for key, value in (("ksp_type", "cg"), ("ksp_max_it", 1), ("ksp_rtol", 1e-14), ("ksp_error_if_not_converged", 0))}
+            for key, value in (("ksp_type", "cg"), ("pc_type", "jacobi"), ("ksp_max_it", 1), ("ksp_rtol", 1e-14),
+                               ("ksp_error_if_not_converged", 0))}
     with petsc_options(keys):
         stepper = interval_stepper(box_config("doubly_incompressible", 2, 8, "block"), COMM)
         before = stepper.w.x.array.copy()
@@ -379,7 +419,7 @@ def test_friction_transform_is_undone_exactly():
     assert on.linear_iterations == off.linear_iterations, (on.linear_iterations, off.linear_iterations)
     scale, difference = state_difference(on, off)
     assert difference <= 1e-9 * scale, (difference, scale)
-    velocity_split = on.block.split_solvers["velocity"].getPC().getPythonContext()
+    velocity_split = on.block.split_solvers["velocity"].getPC().getPythonContext().inner  # NodalVelocity
     assert velocity_split.beta.max() > 0.8  # the friction dominates
 
 
