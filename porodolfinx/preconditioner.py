@@ -25,7 +25,13 @@ preconditioning matrix P assembled from its own forms:
   GMRES iterations against 6-7 with the exact Schur complement and 13-45 with the update
   (scipy, dense). With the AMG and the exact 2D label solve: 8.2, 9.2 and 11.1 Krylov iterations
   per Newton iteration on 8, 16 and 32 cells, where the update gave 23.6, 44.2 and 81.2
-  (benchmarks/results/preconditioner_walls.md);
+  (benchmarks/results/preconditioner_walls.md).
+  Translations (``fieldsplit_velocity_translations``, on where no Dirichlet condition holds a
+  velocity: the periodic box): after the AMG, a Galerkin correction on the 2d constant
+  translations of water and solid (:class:`TranslationCorrection`). Their common translation
+  is resisted by inertia alone, whose weight falls as 1/dt; at dt = 1e4 (BDF2, every solve to
+  1e-8) the periodic box took 11.5 instead of 80.7 Krylov iterations per Newton iteration in
+  2D, 12.4 instead of 300 (no convergence) in 3D (benchmarks/results/preconditioner_dt.md);
 * mu (doubly incompressible): the Schur complement of the constraint
   div(g u_f + (1-g) u_s) = 0 (`eq_incompress_constraint`). With the local velocity block
   A = [[rho_f g c + theta K + v k^2, -theta K], [-theta K, rho_s c + theta K + e k^2]],
@@ -85,6 +91,7 @@ import numpy as np
 import scipy.sparse
 import ufl
 from dolfinx import fem
+from mpi4py import MPI
 from petsc4py import PETSc
 
 from .forms import Fields
@@ -333,6 +340,45 @@ class NodalVelocity:
         y.array[self.row_order] = self.y.array_r
 
 
+class TranslationCorrection:
+    """PCPYTHON context for the velocity split: ``inner`` (the AMG), then a Galerkin correction
+    on the 2d constant translations of water and solid, y += Z (Z^T P Z)^-1 Z^T (x - P y). Where
+    nothing anchors the phases (the periodic box) their common translation is resisted by
+    inertia alone, whose weight falls as 1/dt, and one AMG cycle leaves most of its error."""
+
+    def __init__(self, inner, columns: list[np.ndarray], comm):
+        self.inner = inner
+        self.columns = columns  # local positions in the split of each translation's component
+        self.comm = comm
+        self.Z = None
+
+    def setUp(self, pc):
+        self.inner.setUp(pc)
+        _, P = pc.getOperators()
+        if self.Z is None:
+            self.Z = []
+            for positions in self.columns:
+                z = P.createVecRight()
+                z.array[positions] = 1.0
+                self.Z.append(z)
+            self.work = P.createVecLeft()
+            self.basis = np.column_stack([z.array_r for z in self.Z])  # Z's owned rows
+        coarse = np.empty((len(self.Z), len(self.Z)))
+        for j, z in enumerate(self.Z):
+            P.mult(z, self.work)
+            coarse[:, j] = [zi.dot(self.work) for zi in self.Z]
+        self.coarse = coarse
+        self.P = P
+
+    def apply(self, pc, x, y):
+        self.inner.apply(pc, x, y)
+        self.P.mult(y, self.work)
+        self.work.aypx(-1.0, x)  # x - P y
+        # one reduction for the 2d products (the additive form, Z^T x, cost 10-30 % more iterations)
+        weights = np.linalg.solve(self.coarse, self.comm.allreduce(self.basis.T @ self.work.array_r))
+        y.array[:] += self.basis @ weights
+
+
 class TransportedLabelVelocity:
     """PCPYTHON context for the velocity split with the labels' transport: ``inner`` solves P's
     velocity block, whose solid unknown is y = -delta xi / lag, then delta u_s = M^-1 B y
@@ -567,11 +613,36 @@ class BlockPreconditioner:
             nodal = NodalVelocity(row_order, column_map, 2 * self.stepper.msh.geometry.dim,
                                   prefix + "fieldsplit_velocity_nodal_", self.stepper.comm, self,
                                   friction_transform=transform)
+            if PETSc.Options().getBool(prefix + "fieldsplit_velocity_translations", not self._velocity_anchored()):
+                nodal = TranslationCorrection(nodal, self._translation_positions(), self.stepper.comm)
             if self.transform is not None:
                 positions = np.searchsorted(self.local_rows["velocity"], self.stepper.owned_dofs((3,)))
                 nodal = TransportedLabelVelocity(nodal, self.transform, positions,
                                                  prefix + "fieldsplit_velocity_mass_", self)
             sub.setPythonContext(nodal)
+
+    def _velocity_anchored(self) -> bool:
+        """Whether a Dirichlet condition holds a velocity dof anywhere (the walled box, the
+        sneeze): then no translation of the phases is left to their inertia alone."""
+        fixed = np.concatenate([bc.dof_indices()[0] for bc in self.stepper.bcs] + [np.empty(0, np.int32)])
+        local = bool(np.isin(fixed, self.local_rows["velocity"]).any())
+        return self.stepper.comm.allreduce(local, op=MPI.LOR)
+
+    def _translation_positions(self) -> list[np.ndarray]:
+        """Local positions, in the velocity split, of the owned dofs of each component of u_f
+        and of u_s, without the constrained (periodic images) and Dirichlet ones, whose rows
+        of P are the identity's."""
+        stepper = self.stepper
+        owned = stepper.W.dofmap.index_map.size_local * stepper.W.dofmap.index_map_bs
+        fixed = np.concatenate([np.asarray(stepper.mpc.slaves)] + [bc.dof_indices()[0] for bc in stepper.bcs])
+        columns = []
+        for field in (2, 3):
+            space, dofs = stepper.collapsed[field]
+            nodal = np.asarray(dofs).reshape(-1, space.dofmap.index_map_bs)
+            for component in nodal.T:
+                free = component[(component < owned) & ~np.isin(component, fixed)]
+                columns.append(np.searchsorted(self.local_rows["velocity"], np.sort(free)))
+        return columns
 
     def check_splits(self) -> None:
         """Raise :class:`InnerSolveError` if a split's own solve failed. (PETSc lets a split

@@ -131,6 +131,27 @@ def test_quasi_static_krylov_counts_do_not_grow_with_the_mesh_in_2d():
     assert means[16] <= 1.25 * means[8] and max(means.values()) <= 10, means
 
 
+@pytest.mark.parametrize("dim, level", [(2, 16), (3, 4)])
+def test_quasi_static_krylov_counts_in_the_periodic_box(dim, level):
+    """At dt = 1e4 elastic times the periodic box of the benchmark (BDF2, 2 steps, every Krylov
+    solve to 1e-8 relative as the benchmark runs them), where nothing anchors the phases, takes
+    at most 16 Krylov iterations per Newton iteration: measured 11.0 (2D) and 12.8 (3D) serial,
+    11.5 and 12.6 on 2 ranks. Bug it catches: the velocity split without its correction on the
+    constant translations (their common translation is resisted by inertia alone, whose weight
+    falls as 1/dt, and one AMG cycle leaves most of its error): 73.5 and 268 serial (3D: 300, the
+    limit, from the second solve on), 78.0 and 259 on 2 ranks."""
+    from porodolfinx.driver import Driver
+    from porodolfinx.interval import PeriodicBox
+
+    benchmark = walled_box_benchmark()
+    spec = dict(benchmark.BASE, dim=dim, level=level, solver="block", steps=2, sweep="dt_long", scheme="bdf2", dt=1e4)
+    with petsc_options({"porodolfinx_newton_ksp_atol": 0.0}):
+        result = Driver(PeriodicBox(benchmark.case_config(spec)), COMM, progress=False).run()
+    assert result.completed, result.message
+    its = result.stepper.linear_iterations
+    assert sum(its) / len(its) <= 16, its
+
+
 def test_water_viscosity_keeps_krylov_counts_in_a_walled_box():
     """With the water's viscosity (mu_f = 1: at dt = 1e4 its Stokes operator dominates the inertia
     and the friction in the velocity block) quasi-static steps still take at most twice the Krylov
@@ -419,7 +440,9 @@ def test_friction_transform_is_undone_exactly():
     assert on.linear_iterations == off.linear_iterations, (on.linear_iterations, off.linear_iterations)
     scale, difference = state_difference(on, off)
     assert difference <= 1e-9 * scale, (difference, scale)
-    velocity_split = on.block.split_solvers["velocity"].getPC().getPythonContext().inner  # NodalVelocity
+    velocity_split = on.block.split_solvers["velocity"].getPC().getPythonContext()
+    while not hasattr(velocity_split, "beta"):  # NodalVelocity, inside the corrections that wrap it
+        velocity_split = velocity_split.inner
     assert velocity_split.beta.max() > 0.8  # the friction dominates
 
 
