@@ -19,7 +19,8 @@ from porodolfinx.timestepping import SolverError
 
 COMM = MPI.COMM_WORLD
 # mean Krylov iterations per Newton step at relative tolerance 1e-8, with room above
-# the measured counts (2D 10-16, 3D 20-26 on 1 and 2 ranks; benchmarks/results/preconditioner.md)
+# the measured counts (2D 9.5-12, 3D 11.8-15 on 1 and 2 ranks; 2D 10-16, 3D 20-26 before the
+# translation correction and the 2D label changes; benchmarks/results/preconditioner.md)
 KRYLOV_BOUND = {2: 22, 3: 32}
 
 
