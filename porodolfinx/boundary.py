@@ -88,6 +88,11 @@ def facets_by_normal_axis(msh, facets, name: str) -> dict[int, np.ndarray]:
     return {a: facets[axis == a] for a in range(dim)}
 
 
+def dirichlet_dofs(bcs) -> np.ndarray:
+    """The local dofs (ghosts included) that the Dirichlet conditions ``bcs`` hold."""
+    return np.concatenate([bc.dof_indices()[0] for bc in bcs] + [np.zeros(0, dtype=np.int32)])
+
+
 def dirichlet_conditions(V, msh, setup: BoundarySetup, doubly: bool, W=None) -> list:
     """The Dirichlet conditions of ``setup`` on the mixed space ``V`` (the MPC's space).
 

@@ -47,7 +47,8 @@ from dolfinx import fem, mesh
 from mpi4py import MPI
 from petsc4py import PETSc
 
-from .boundary import BoundaryCondition, BoundaryError, BoundarySetup, dirichlet_conditions, facets_by_normal_axis
+from .boundary import (BoundaryCondition, BoundaryError, BoundarySetup, dirichlet_conditions, dirichlet_dofs,
+                       facets_by_normal_axis)
 from .config import PRESSURE_FACES, Config
 from .forms import measure
 
@@ -178,7 +179,7 @@ class ColumnFaces:
         comm = self.msh.comm
         fdim = self.msh.topology.dim - 1
         facets = self.facet_tags.find(self.markers[self.plate])
-        fixed = np.concatenate([bc.dof_indices()[0] for bc in bcs]) if bcs else np.zeros(0, dtype=np.int32)
+        fixed = dirichlet_dofs(bcs)
         bs = W.dofmap.index_map_bs
         owned_size = W.dofmap.index_map.size_local * bs
         candidates = []

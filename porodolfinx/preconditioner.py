@@ -94,6 +94,7 @@ from dolfinx import fem
 from mpi4py import MPI
 from petsc4py import PETSc
 
+from .boundary import dirichlet_dofs
 from .forms import Fields
 
 SPLITS_DOUBLY = ("labels", "velocity", "mu")
@@ -366,7 +367,7 @@ class TranslationCorrection:
         coarse = np.empty((len(self.Z), len(self.Z)))
         for j, z in enumerate(self.Z):
             P.mult(z, self.work)
-            coarse[:, j] = [zi.dot(self.work) for zi in self.Z]
+            coarse[:, j] = self.comm.allreduce(self.basis.T @ self.work.array_r)
         self.coarse = coarse
         self.P = P
 
@@ -560,7 +561,7 @@ class BlockPreconditioner:
             if self.viscous_form is not None:
                 self.viscous = self.screened.createVecLeft()
                 # the mu rows the viscous part acts on: not Dirichlet (the bcs are fixed for the run)
-                fixed = np.concatenate([bc.dof_indices()[0] for bc in self.stepper.bcs] + [np.empty(0, np.int32)])
+                fixed = dirichlet_dofs(self.stepper.bcs)
                 self.viscous_rows = ~np.isin(self.local_rows["mu"], fixed)
         return self.P
 
@@ -624,8 +625,7 @@ class BlockPreconditioner:
     def _velocity_anchored(self) -> bool:
         """Whether a Dirichlet condition holds a velocity dof anywhere (the walled box, the
         sneeze): then no translation of the phases is left to their inertia alone."""
-        fixed = np.concatenate([bc.dof_indices()[0] for bc in self.stepper.bcs] + [np.empty(0, np.int32)])
-        local = bool(np.isin(fixed, self.local_rows["velocity"]).any())
+        local = bool(np.isin(dirichlet_dofs(self.stepper.bcs), self.local_rows["velocity"]).any())
         return self.stepper.comm.allreduce(local, op=MPI.LOR)
 
     def _translation_positions(self) -> list[np.ndarray]:
@@ -634,7 +634,7 @@ class BlockPreconditioner:
         of P are the identity's."""
         stepper = self.stepper
         owned = stepper.W.dofmap.index_map.size_local * stepper.W.dofmap.index_map_bs
-        fixed = np.concatenate([np.asarray(stepper.mpc.slaves)] + [bc.dof_indices()[0] for bc in stepper.bcs])
+        fixed = np.concatenate([np.asarray(stepper.mpc.slaves), dirichlet_dofs(stepper.bcs)])
         columns = []
         for field in (2, 3):
             space, dofs = stepper.collapsed[field]
