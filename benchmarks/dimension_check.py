@@ -14,14 +14,18 @@ strained along one axis then reduces exactly to the 1D one).
 import argparse
 import json
 import platform
+import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-from porodolfinx.config import Config
-from porodolfinx.interval import solve_interval
-from porodolfinx.io import write_text
+REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO))  # the package from this checkout, also for /usr/bin/python3
+
+from porodolfinx.config import Config  # noqa: E402
+from porodolfinx.interval import solve_interval  # noqa: E402
+from porodolfinx.io import write_text  # noqa: E402
 
 BASE = Config().replace(model=dict(kind="doubly_incompressible", shear=0.0), muscle=dict(kind="pulse"),
                         time=dict(t_end=2.0, dt=0.05), output=dict(interval=0.5))

@@ -11,15 +11,19 @@ fem1d_convergence.md); this run shows where phi passes 1e-4.
 import argparse
 import json
 import platform
+import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-from porodolfinx.config import Config
-from porodolfinx.interval import solve_interval
-from porodolfinx.io import write_text
-from porodolfinx.reduced1d import solve_reduced
+REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO))  # the package from this checkout, also for /usr/bin/python3
+
+from porodolfinx.config import Config  # noqa: E402
+from porodolfinx.interval import solve_interval  # noqa: E402
+from porodolfinx.io import write_text  # noqa: E402
+from porodolfinx.reduced1d import solve_reduced  # noqa: E402
 
 REFERENCE_CELLS = 4096
 

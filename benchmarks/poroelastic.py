@@ -13,14 +13,18 @@ from __future__ import annotations
 import argparse
 import json
 import platform
+import sys
 import time
 from pathlib import Path
 
 import numpy as np
 from mpi4py import MPI
 
-from porodolfinx import verification as v
-from porodolfinx.interval import solve_interval
+REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO))  # the package from this checkout, also for /usr/bin/python3
+
+from porodolfinx import verification as v  # noqa: E402
+from porodolfinx.interval import solve_interval  # noqa: E402
 
 RESULTS = Path(__file__).parent / "results"
 

@@ -6,7 +6,13 @@ porodolfinx.cli.DEFAULT_3D: a quarter of the bath with mirror planes, dt = 60 s,
 solver set up afresh at every Newton iteration, exact Newton; size factor 1 is the default mesh) in
 this process group, e.g. on 2 ranks:
 
-    mpirun -n 2 /usr/bin/python3 benchmarks/sneeze_3d.py [--factors 2 1.4 1] [--output FILE.json]
+    mpirun -n 2 /usr/bin/python3 benchmarks/sneeze_3d.py [--factors 2 1.4 1] [--model pump_off] [--output FILE.json]
+
+``--model pump_off`` (the default, the record in benchmarks/results/sneeze_3d.*) switches off the
+pump, the water's viscosity and the osculum's plug, with k = 1e-10 m^2 and the ring at 0.2
+(:data:`PUMP_OFF_3D`): the issue's target of 80 % of the contraction's decrease out through the
+osculum is for the pump switched off (with it the pumped through-flow dominates that share).
+``--model default`` runs the command's own 3D defaults.
 
 and records cells, cells across the wall, unknowns, ranks, steps, Newton and Krylov iterations per step (mean,
 max), assembly and linear-solve seconds per step, set-up and wall time, peak RSS per rank
@@ -43,14 +49,21 @@ from porodolfinx.sneeze_config import SneezeConfig  # noqa: E402
 from porodolfinx.sneeze_diagnostics import volume_check  # noqa: E402
 
 
-def first_cycle_config(factor: float) -> SneezeConfig:
-    """``porodolfinx sneeze --dim 3`` at mesh size factor ``factor``, its protocol's first cycle."""
-    return SneezeConfig().replace(**sneeze_overrides(3, {})).replace(mesh=dict(size_factor=factor),
-                                                                     protocol=dict(cycles=1))
+# the 3D defaults before they took the 2D model (the record's configuration)
+PUMP_OFF_3D = dict(material=dict(viscous_water=False, permeability=1e-10), pump=dict(enabled=False),
+                   protocol=dict(osculum_closure=0.0, osculum_amplitude=0.2))
+MODELS = {"pump_off": PUMP_OFF_3D, "default": {}}
 
 
-def run(factor: float, comm) -> dict:
-    cfg = first_cycle_config(factor)
+def first_cycle_config(factor: float, model: str = "pump_off") -> SneezeConfig:
+    """``porodolfinx sneeze --dim 3`` at mesh size factor ``factor``, its protocol's first cycle,
+    with the overrides of ``MODELS[model]``."""
+    return (SneezeConfig().replace(**sneeze_overrides(3, {})).replace(**MODELS[model])
+            .replace(mesh=dict(size_factor=factor), protocol=dict(cycles=1)))
+
+
+def run(factor: float, comm, model: str = "pump_off") -> dict:
+    cfg = first_cycle_config(factor, model)
     with tempfile.TemporaryDirectory() as tmp:
         path = comm.bcast(tmp if comm.rank == 0 else None)
         scenario = Sneeze(cfg, plots=False)
@@ -115,6 +128,7 @@ def render(records: list[dict], meta: dict, columns=COLUMNS,
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--factors", type=float, nargs="+", default=[1.0])
+    parser.add_argument("--model", choices=sorted(MODELS), default="pump_off")
     parser.add_argument("--output", type=Path, default=REPO / "benchmarks" / "results" / "sneeze_3d.json")
     args = parser.parse_args()
     if min(args.factors) <= 0:
@@ -123,9 +137,9 @@ def main():
     records = []
     meta = dict(machine=f"{platform.node()} ({platform.machine()})", ranks=comm.size,
                 command=f"mpirun -n {comm.size} /usr/bin/python3 benchmarks/sneeze_3d.py --factors "
-                        + " ".join(f"{f:g}" for f in args.factors))
+                        + " ".join(f"{f:g}" for f in args.factors) + f" --model {args.model}")
     for factor in args.factors:
-        records.append(run(factor, comm))
+        records.append(run(factor, comm, args.model))
         if comm.rank == 0:  # kept up to date: nothing lost if a finer level is stopped
             write_text(args.output, json.dumps(dict(meta=meta, records=records), indent=1) + "\n")
             write_text(args.output.with_suffix(".md"), render(records, meta))

@@ -15,17 +15,21 @@ mm^2 per mm depth) and peak excurrent speed (um/s), and run times.
 import argparse
 import json
 import platform
+import sys
 import tempfile
 from pathlib import Path
 
 import numpy as np
 from mpi4py import MPI
 
-from porodolfinx.io import write_text
-from porodolfinx.sneeze import run_sneeze
-from porodolfinx.sneeze_config import SneezeConfig
-from porodolfinx.sneeze_diagnostics import volume_check
-from porodolfinx.sneeze_summary import cycle_outcomes
+REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO))  # the package from this checkout, also for /usr/bin/python3
+
+from porodolfinx.io import write_text  # noqa: E402
+from porodolfinx.sneeze import run_sneeze  # noqa: E402
+from porodolfinx.sneeze_config import SneezeConfig  # noqa: E402
+from porodolfinx.sneeze_diagnostics import volume_check  # noqa: E402
+from porodolfinx.sneeze_summary import cycle_outcomes  # noqa: E402
 
 
 def level(factor: float, comm) -> dict:

@@ -19,7 +19,7 @@
 # the solid label X = x + xi, velocities u_f, u_s and the multiplier mu:
 #
 # $$ d_t(\rho_f g u_f) + \nabla\cdot(\rho_f g u_f\otimes u_f) = -g\nabla\mu + \nabla\cdot(2\mu_f g\,\varepsilon(u_f)) + K(X,g,t)(u_s-u_f) + f_p $$
-# $$ d_t(\rho_s u_s) + \nabla\cdot(\rho_s u_s\otimes u_s) = -(1-g)\nabla\mu + \nabla\cdot(\sigma_e + s) + K(X,g,t)(u_f-u_s) - f_p + f_h $$
+# $$ d_t(\rho_s u_s) + \nabla\cdot(\rho_s u_s\otimes u_s) = -(1-g)\nabla\mu + \nabla\cdot(\sigma_e + s) + K(X,g,t)(u_f-u_s) - f_p + f_h + f_\theta $$
 # $$ \nabla\cdot(g u_f + (1-g) u_s) = 0, \qquad d_t X + \nabla X\, u_s = 0 $$
 #
 # with $1-g = (1-g_0(X))\det\nabla X$, $\rho_s = \rho_{s0}(X)\det\nabla X$, tissue values
@@ -28,7 +28,10 @@
 # field of the label (canals more permeable; the dermis and the osculum's opening closing like
 # valves), the water's viscosity $\mu_f$, the wall's fibre stress
 # $s = \chi(X)\sum_i T_i(t)\, c_i(t,X)\, w_i(X)\, a_i\otimes a_i$ ($c_i$ the contraction front),
-# the ring's in-plane pull $f_h = -T_o w_o(X)\,\mathrm{sign}(x)/R$ and the pump $f_p = K v_p(X)$.
+# the ring's in-plane pull $f_h = -T_o w_o(X)\,\mathrm{sign}(x)/R$, the pump $f_p = K v_p(X)$ and the
+# hoop stiffness of the axisymmetric sponge the section stands for,
+# $f_\theta = -\det\nabla X\, E\,\kappa(X)\,(x_0 - X_0)/R(X)^2\, e_0$ (Young's modulus $E$ times the
+# stiffness field $\kappa$, $R = \max(|X_0|, 0.25\,\mathrm{mm})$; without it the ring bends the whole wall).
 # Weak form: find $(\xi, u_f, u_s, \mu)$ (P2, P2, P2, P1) such that for all test functions,
 # with BDF2 (L-stable: the steps are thousands of elastic times),
 #

@@ -113,20 +113,14 @@ def _cmd_run(args) -> int:
 
 # `sneeze --dim 3`: what the config does not set. A quarter of the bath with mirror planes,
 # sized so that the wall (0.5 mm) is 3.3 cells across (h_body 0.15 mm, fibre tracts 0.1 mm)
-# while the bath coarsens within 1 mm of the body; 10 steps of 60 s; the block solver with exact
+# while the bath coarsens within 1 mm of the body; steps of 60 s; the block solver with exact
 # Newton, its preconditioner set up afresh each iteration (kept: 50-100 % more Krylov iterations
 # here, slower; benchmarks/results/sneeze_3d.md)
 DEFAULT_3D = {"sponge": {"mirror": True, "body_layer": 0.1, "body_grading": 1.0, "fibre_grading": 0.5,
                          "h_bath": 1.0, "h_surface": 0.15},
-              # the 3D numbers (README, benchmarks/results/sneeze_3d.md) were measured without the
-              # water's viscosity, the pump and the osculum's plug. The block solver runs them now (the
-              # Schur part's viscous and plug terms: one cycle at size factor 3 in 6 min, the front
-              # 4.22 um/s for 4.0), but the default mesh is unmeasured with them.
-              # The ring keeps the earlier default tension (0.2) they were measured with.
-              # Without the pump the tight tissue (which lets the pump inflate the 2D sponge) only
-              # slows the drainage: the 3D run keeps the permeability it was measured at
-              "material": {"viscous_water": False, "permeability": 1e-10}, "pump": {"enabled": False},
-              "protocol": {"front_width": 0.5, "osculum_closure": 0.0, "osculum_amplitude": 0.2},
+              # the 2D defaults' model (water viscosity, pump, plug, the ring at 0.05, k = 1.5e-12 m^2);
+              # benchmarks/sneeze_3d.py measures the pump-off variant (PUMP_OFF_3D there)
+              "protocol": {"front_width": 0.5},
               "time": {"dt": 60.0}, "output": {"interval": 60.0},
               # Newton to 1e-11: the block solver's Krylov residual floors at 5e-12 in the valves' steps
               "solver": {"linear_solver": "block", "reuse_jacobian": False, "atol": 1e-11}}

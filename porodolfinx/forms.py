@@ -98,7 +98,8 @@ class PorousModel:
     boundary, if any; ``faces`` (:class:`porodolfinx.faces.ColumnFaces`) adds the boundary terms of
     loads, drained faces and a plate; ``forces`` are active body forces outside the potential
     (a pump, a ring's hoop pull), each with ``densities(model, f)`` -> (on the fluid, on the
-    solid), UFL vectors per current volume, external forces of the Lagrange-d'Alembert principle.
+    solid), UFL vectors per current volume, external forces of the Lagrange-d'Alembert principle;
+    one with ``energy_density(model, f)`` as well derives from that energy, which E then holds.
     """
 
     def __init__(self, cfg: Config, msh, dt, material=None, muscle=None, outflow=None, faces=None, forces=()):
@@ -254,7 +255,13 @@ class PorousModel:
         b = self.solid(f).b
         g = self.porosity(f)
         kinetic = 0.5 * self.rho_f * g * ufl.inner(f.u_f, f.u_f) + 0.5 * self.solid_density(f) * ufl.inner(f.u_s, f.u_s)
-        return (kinetic + self.stiffness(f) * self.potential.energy(b, g, self.reference_porosity(f))) * self.dx
+        stored = sum((force.energy_density(self, f) for force in self.potential_forces()), 0 * g)
+        return (kinetic + self.stiffness(f) * self.potential.energy(b, g, self.reference_porosity(f)) + stored) * self.dx
+
+    def potential_forces(self):
+        """The ``forces`` that derive from an energy (``energy_density(model, f)``, per current volume,
+        :class:`porodolfinx.hoop.HoopStiffness`): their energy is in E, so their power is dE/dt."""
+        return [force for force in self.forces if hasattr(force, "energy_density")]
 
     def rate_forms(self, f: Fields):
         """Dissipation int K |u_f - u_s|^2 (+ 2 mu_f g |eps(u_f)|^2) and active power at the state ``f``: the muscle's
@@ -266,6 +273,8 @@ class PorousModel:
         dissipation = dissipation * self.dx
         power = -ufl.inner(self.muscle_stress(f), ufl.grad(f.u_s))
         for force in self.forces:
+            if hasattr(force, "energy_density"):  # its power is in dE/dt
+                continue
             on_fluid, on_solid = force.densities(self, f)
             power = power + ufl.inner(on_fluid, f.u_f) + ufl.inner(on_solid, f.u_s)
         return dissipation, power * self.dx

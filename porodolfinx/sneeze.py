@@ -31,6 +31,7 @@ from .driver import Driver, RunResult
 from .exports import Export, VertexFields
 from .fibres import FibreMuscle, reference_direction
 from .forms import Fields
+from .hoop import HoopStiffness, young_modulus
 from .materials import BlendedMaterial, UniformMaterial
 from .pump import SlipPump
 from .scenario import Scenario, Schedule
@@ -306,6 +307,9 @@ class Sneeze(Scenario):
                                    canal_factor=1.0 / m.canal_permeability_ratio)
         material = dataclasses.replace(material, friction_field=self.valves)
         forces = [self.muscle] if self.muscle.has_hoops else []
+        young = young_modulus(1.0, m.shear_ratio)  # alpha = 1: the tissue modulus is the stress unit
+        if geo.dim == 2 and m.hoop_stiffness and young > 0:
+            forces.append(HoopStiffness(young, radius_floor=0.5 * geo.atrium_half_width))
         if cfg.protocol.osculum_closure > 0:
             forces.append(OsculumPlug(msh, geo, self.tissue, self.valves.osculum, cfg.protocol.osculum_closure,
                                       m.g0_body))

@@ -36,7 +36,10 @@ class MaterialSection:
     canal_permeability_ratio: of the incurrent canals to the tissue's (ASSUMED 100);
     bath_stiffness: modulus of the bath's trace solid relative to the tissue (0.01);
     viscous_water: the water's own viscous stress 2 water_viscosity g eps(u_f) (the paper's model
-    has none; without it a pumped jet is inviscid and a constricted osculum no resistance).
+    has none; without it a pumped jet is inviscid and a constricted osculum no resistance);
+    hoop_stiffness: 2D only, the section's hoop stiffness, that of the axisymmetric sponge it
+    stands for (:class:`porodolfinx.hoop.HoopStiffness`, Young's modulus as above): without it
+    the osculum ring's pull bends the whole wall from its base (3D meshes its hoops).
     """
 
     tissue_modulus: float = 100.0
@@ -50,6 +53,7 @@ class MaterialSection:
     canal_permeability_ratio: float = 100.0
     bath_stiffness: float = 0.01
     viscous_water: bool = True
+    hoop_stiffness: bool = True
 
     def __post_init__(self):
         _require_finite("material", self)

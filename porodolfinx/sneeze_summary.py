@@ -12,8 +12,8 @@ from the contraction front's arrival along a wall tract (:class:`FrontSampler`):
   the dermis meanwhile, and the osculum's share of the decrease;
 - the peak excurrent speed: the largest mean speed through the osculum's opening (its flux over
   its area) over the cycle;
-- the resting pumped flow: the mean osculum flux over the second half of the rest, also in body
-  (tissue) volumes per hour;
+- the resting pumped flow: the mean osculum flux over the second half of the rest (or the whole
+  rest, if its second half holds one output), also in body (tissue) volumes per hour;
 - the contraction front's speed: the arrival times of the largest compression rate of the tissue
   along a wall tract, fitted by a straight line against the arclength, beside the prescribed one.
 """
@@ -25,9 +25,10 @@ from pathlib import Path
 
 import numpy as np
 import ufl
-from dolfinx import fem, geometry
+from dolfinx import fem
 
 from .exports import Export
+from .probes import PointProbe
 from .forms import Fields
 from .io import atomic_path
 from .sneeze_protocol import SneezeSchedule
@@ -83,9 +84,12 @@ def cycle_outcomes(series: dict, protocol, opening_area: float) -> list[dict]:
 
 
 def resting_flow(series: dict, protocol) -> dict | None:
-    """The mean osculum flux (mm^3/s) over the second half of the rest, and in tissue volumes/h."""
+    """The mean osculum flux (mm^3/s) over the second half of the rest (the whole rest if it holds
+    one output, as the 3D default's 60 s steps do), and in tissue volumes/h."""
     t = series["t"]
     rows = _window(t, 0.5 * protocol.rest_s, protocol.rest_s)
+    if rows.size < 2:
+        rows = _window(t, 0.0, protocol.rest_s)
     if protocol.rest_s <= 0 or rows.size < 2:
         return None
     flux = float((series["expelled_volume"][rows[-1]] - series["expelled_volume"][rows[0]]) / (t[rows[-1]] - t[rows[0]]))
@@ -112,27 +116,7 @@ class FrontSampler(Export):
         start, end = np.asarray(self.tract.start, float), np.asarray(self.tract.end, float)
         self.arclength = np.linspace(0, np.linalg.norm(end - start), FRONT_SAMPLES)
         points = start + np.outer(self.arclength / self.arclength[-1], end - start)  # labels = positions at t = 0
-        padded = np.zeros((FRONT_SAMPLES, 3))
-        padded[:, :dim] = points
-        tree = geometry.BoundingBoxTree(msh, msh.topology.dim)
-        candidates = geometry.compute_collisions(tree, padded)
-        colliding = geometry.compute_colliding_cells(msh, candidates, padded)
-        owned = msh.topology.index_map(msh.topology.dim).size_local
-        self.local, self.cells = [], []
-        for i in range(FRONT_SAMPLES):
-            cells = [c for c in colliding.links(i) if c < owned]
-            if cells:  # the lowest-index owning rank evaluates it
-                self.local.append(i)
-                self.cells.append(cells[0])
-        claims = msh.comm.allgather(self.local)
-        first = {}
-        for rank, indices in enumerate(claims):
-            for i in indices:
-                first.setdefault(i, rank)
-        keep = [j for j, i in enumerate(self.local) if first[i] == msh.comm.rank]
-        self.local = [self.local[j] for j in keep]
-        self.cells = np.array([self.cells[j] for j in keep], dtype=np.int32)
-        self.points = padded[self.local]
+        self.probe = PointProbe(msh, points)
         Q = fem.FunctionSpace(msh, ("DG", 1))
         self.rate = fem.Function(Q)
         self.expression = fem.Expression(-ufl.div(Fields.of(sc.stepper.w).u_s), Q.element.interpolation_points())
@@ -140,14 +124,10 @@ class FrontSampler(Export):
     def at_output(self, driver) -> None:
         sc = self.scenario
         self.rate.interpolate(self.expression)
-        values = self.rate.eval(self.points, self.cells).reshape(-1) if len(self.local) else np.zeros(0)
-        gathered = sc.msh.comm.gather((self.local, values), root=0)
+        row = self.probe.gather(self.rate)
         if sc.msh.comm.rank == 0:
-            row = np.full(FRONT_SAMPLES, np.nan)
-            for indices, vals in gathered:
-                row[indices] = vals
             self.times.append(sc.stepper.t * sc.units.time)
-            self.rates.append(row / sc.units.time)
+            self.rates.append(row[:, 0] / sc.units.time)
 
     def checkpoint_arrays(self) -> dict[str, np.ndarray]:
         return {"front_times": np.array(self.times), "front_rates": np.array(self.rates).reshape(-1, FRONT_SAMPLES)}

@@ -20,6 +20,7 @@ from mpi4py import MPI
 
 from porodolfinx.config import Config
 from porodolfinx.driver import Driver
+from porodolfinx.hoop import HoopStiffness
 from porodolfinx.interval import PeriodicBox, interior_pin_point, periodic_box_map, periodic_box_mesh
 from porodolfinx.materials import BlendedMaterial, UniformMaterial
 from porodolfinx.pump import SlipPump
@@ -66,11 +67,12 @@ class ClosingValve:
 
 
 class PumpedBox(PeriodicBox):
-    """The periodic box, its matrix pumped through and half of it closing."""
+    """The periodic box, its matrix pumped through and half of it closing; ``hoops`` (optional)
+    holds the matrix with a hoop stiffness about the axis x_0 = 0."""
 
-    def __init__(self, cfg: Config, speed: float, closure: float):
+    def __init__(self, cfg: Config, speed: float, closure: float, hoops: HoopStiffness | None = None):
         super().__init__(cfg)
-        self.speed, self.closure = speed, closure
+        self.speed, self.closure, self.hoops = speed, closure, hoops
 
     def build(self, comm):
         cfg = self.cfg
@@ -78,18 +80,19 @@ class PumpedBox(PeriodicBox):
         valve, pump = ClosingValve(msh, cfg, self.closure), SwirlPump(msh, cfg, self.speed)
         uniform = UniformMaterial(g0=cfg.model.g0, rho_s0=cfg.model.rho_s0)
         material = BlendedMaterial(indicator=lambda X: 1.0, body=uniform, bath=uniform, friction_field=valve)
+        forces = [pump] + ([self.hoops] if self.hoops is not None else [])
         self.stepper = TimeStepper(cfg, msh, [periodic_box_map(cfg)], pin_point=interior_pin_point(cfg),
-                                   material=material, forces=[pump], clocks=[valve, pump])
+                                   material=material, forces=forces, clocks=[valve, pump])
         return self.stepper
 
 
-def pumped_run(dt: float, viscosity: float = 0.0):
+def pumped_run(dt: float, viscosity: float = 0.0, hoops: HoopStiffness | None = None):
     cfg = Config().replace(model=dict(kind="doubly_incompressible", K=2.0, viscosity=viscosity),
                            muscle=dict(kind="none"),
                            domain=dict(L=1.0, cells=6, dim=2, cell="simplex", width=2.0, cross_cells=6),
                            time=dict(t_end=T_END, dt=dt, scheme="bdf2"), output=dict(interval=0.2),
                            solver=dict(atol=1e-12, rtol=1e-12))
-    result = Driver(PumpedBox(cfg, speed=0.2, closure=10.0), COMM, progress=False).run()
+    result = Driver(PumpedBox(cfg, speed=0.2, closure=10.0, hoops=hoops), COMM, progress=False).run()
     assert result.completed, result.message
     return result.series
 
@@ -112,3 +115,22 @@ def test_pump_and_valve_close_the_energy_balance_at_second_order():
     assert residuals[-1] < 2e-3, residuals
     for key in ("M", "M_1"):
         assert np.abs(finest[key]).max() <= 1e-10 * finest["M_gross"].max(), key
+
+
+def test_hoop_stiffness_stores_the_work_done_against_it():
+    """The 2D section's hoop stiffness (:class:`porodolfinx.hoop.HoopStiffness`) is a potential
+    force: its energy 1/2 E ((x_0 - X_0) / R)^2 is in E, and the force is minus its derivative, so
+    the energy balance of the pumped box closes at BDF2's second order with the hoops holding the
+    matrix. Measured (6 x 6 cells, E = 5, up to t = 1): the hoop energy is 3 % of E at the end;
+    the residual over the pump's work 2.0e-2, 6.3e-3, 1.7e-3 at dt = 0.1, 0.05, 0.025 (orders
+    1.68, 1.91). Bugs it catches: the hoop energy left out of E (its power then counted nowhere:
+    residuals 2.6e-2, 1.4e-2, 1.0e-2, orders 0.90, 0.46), the force twice the energy's derivative
+    (5.5e-3 at dt = 0.025, orders 1.23, 0.84), the force pushing away from the rest position
+    (Newton diverges at t = 0.9)."""
+    hoops = HoopStiffness(modulus=5.0, radius_floor=0.25)
+    dts = [0.1, 0.05, 0.025]
+    runs = [pumped_run(dt, hoops=hoops) for dt in dts]
+    residuals = [np.abs(s["energy_residual"]).max() / s["work_muscle"][-1] for s in runs]
+    orders = observed_orders(dts, residuals)
+    assert orders.min() > 1.65 and orders[-1] > 1.85, (residuals, orders)
+    assert residuals[-1] < 2e-3, residuals

@@ -378,10 +378,11 @@ def test_sneeze_with_block_solver_matches_mumps(tmp_path_factory):
     ring, the water's viscosity; at k = 1e-10 m^2, without the pump and the osculum's plug, as the
     3D defaults have them) over its first 120 s, with a
     fresh Jacobian each iteration as there: the block solver reproduces the MUMPS run's volumes to
-    2e-6 of their size. Both Newtons stop at 1e-11, the block solver's residual ending at up to
+    1e-5 of their size. Both Newtons stop at 1e-11, the block solver's residual ending at up to
     its Krylov tolerance 0.3 atol against MUMPS's round-off; measured on the water that left the
-    tissue: 5.9e-7 serial, 1.5e-7 on 2 ranks (3.4e-8 when the Krylov solve went on to 0.01 atol).
-    With the kept
+    tissue (0.0022 mm^2: the section's hoop stiffness holds the wall against the ring's squeeze,
+    it was 0.02 before): 2.7e-6 serial, 4.4e-6 on 2 ranks (the same 6e-9 mm^2 absolute as before
+    the hoop stiffness). With the kept
     Jacobian the first step took 20 Newton iterations at the block solver's floor, and one CI
     machine's 2-rank run stopped there."""
     from porodolfinx.sneeze import run_sneeze
@@ -400,7 +401,7 @@ def test_sneeze_with_block_solver_matches_mumps(tmp_path_factory):
         assert runs[solver].completed, f"{solver}: {runs[solver].message}"
     for key in ("expelled_volume", "sponge_volume", "solid_volume", "water_left_tissue"):
         block, direct = (np.asarray(runs[s].series[key]) for s in ("block", "mumps"))
-        assert np.abs(block - direct).max() <= 2e-6 * np.abs(direct).max(), key
+        assert np.abs(block - direct).max() <= 1e-5 * np.abs(direct).max(), key
 
 
 def test_block_solver_takes_the_plug_closing(tmp_path_factory):

@@ -44,12 +44,12 @@ def pumping(tmp_path_factory):
 
 def test_contraction_expels_water_through_the_osculum(coarse):
     """Pump off. The ostia close before the contraction, so the water the contracting tissue gives
-    up leaves through the osculum: 86.7 % of the sponge volume's decrease in the contraction (target
-    80 %; 0.276 mm^2), the rest through the dermis; and the sponge's volume balance closes: its
-    decrease equals the water out through the osculum and the dermis to 2 % (1.1 %). Bugs it
-    catches: ostia that never close (``ostia_closure`` = 1: 73.3 % through the osculum), the
+    up leaves through the osculum: 89.8 % of the sponge volume's decrease in the contraction (target
+    80 %; 0.330 mm^2), the rest through the dermis; and the sponge's volume balance closes: its
+    decrease equals the water out through the osculum and the dermis to 2 % (0.08 %). Bugs it
+    catches: ostia that never close (``ostia_closure`` = 1: 75.8 % through the osculum), the
     osculum's flux through its fixed section at the body's initial top instead of the opening that
-    moves down with the shortening body (19.3 %)."""
+    moves down with the shortening body (36.7 %)."""
     s = coarse.series
     assert coarse.completed, coarse.message
     (cycle,) = cycle_outcomes(s, COARSE.protocol, COARSE.sponge.opening_area)
@@ -63,7 +63,7 @@ def test_contraction_expels_water_through_the_osculum(coarse):
 def test_tissue_gives_up_the_water_it_loses(coarse):
     """The water that left the tissue (BDF2's integral of the seepage through the tissue's moving
     surface) against the decrease of the tissue volume over the first contraction (from the
-    osculum's reopening to the recovery): within 5 % (-0.52 %; -0.64 % with ostia that stay open)."""
+    osculum's reopening to the recovery): within 5 % (+1.44 %; +1.39 % with ostia that stay open)."""
     check = volume_check(coarse.series, COARSE.protocol)
     assert check.shrinkage > 0.02 * coarse.series["tissue_volume"][0]
     assert abs(check.mismatch) < 0.05, check
@@ -74,7 +74,7 @@ def test_contraction_front_travels_at_the_prescribed_speed(coarse):
     rate at 24 points), fitted against the arclength where the arrival stands out (17 of the 17
     points inside the fitted range here): 7.05 um/s for the prescribed 8 um/s
     (``sneeze_summary.json``, written by every run). Bug it catches: the wall's activation without
-    its front (the whole tract at once: 2.54 um/s)."""
+    its front (the whole tract at once: no front stands out, the fit reports no speed)."""
     import json
 
     from mpi4py import MPI
@@ -89,21 +89,22 @@ def test_contraction_front_travels_at_the_prescribed_speed(coarse):
 
 
 def test_pump_drives_a_resting_flow_and_inflates_against_the_closed_osculum(pumping, coarse):
-    """Pump on. At rest the water enters through the dermis and leaves through the osculum (35.9
+    """Pump on. At rest the water enters through the dermis and leaves through the osculum (35.6
     tissue volumes per hour); while the osculum's tip is constricted the pump inflates the sponge:
-    from the constriction's start to the end of the inflation it grows by 0.401 mm^2 (8.0 % of
-    its volume), where without the pump the ring's pull on the lips shrinks it by 0.124 mm^2; no
-    fibre tension is negative. Bugs it catches: the constricted osculum without its plug
-    (``osculum_closure`` = 0: the pumped water leaves, -0.146 mm^2), the tissue's resistance 100
-    times lower (k = 1e-10 m^2: the pump's stall pressure 0.04 Pa, -0.117 mm^2), and the
-    pump pushing outwards (the resting flux negative)."""
+    from the constriction's start to the end of the inflation it grows by 0.056 mm^2 (1.1 % of
+    its volume: the section's hoop stiffness holds the walls, as the 3D sponge's hoops do, 0.5 %),
+    where without the pump the ring's pull on the lips shrinks it by 0.0066 mm^2; no fibre tension
+    is negative. Bugs it catches: the constricted osculum without its plug (``osculum_closure`` =
+    0: the pumped water leaves, -0.026 mm^2), the tissue's resistance 100 times lower (k = 1e-10
+    m^2: the pump's stall pressure 0.04 Pa, -0.0061 mm^2), and the pump pushing outwards (the
+    resting flux negative)."""
     assert pumping.completed, pumping.message
     s, off = pumping.series, coarse.series
     rest = resting_flow(s, COARSE.protocol)
     assert rest["osculum_flux"] > 0 and rest["body_volumes_per_hour"] > 10, rest
     (on_cycle,) = cycle_outcomes(s, COARSE.protocol, COARSE.sponge.opening_area)
     (off_cycle,) = cycle_outcomes(off, COARSE.protocol, COARSE.sponge.opening_area)
-    assert on_cycle["inflation_volume_increase"] > 0.04 * s["sponge_volume"][0], on_cycle
+    assert on_cycle["inflation_volume_increase"] > 0.005 * s["sponge_volume"][0], on_cycle
     assert off_cycle["inflation_volume_increase"] < 0, off_cycle
     assert min(s["osculum_tension"].min(), s["wall_tension"].min()) >= 0
     # the pump's, valves' and plug's couplings lie inside the sampled component blocks
@@ -150,23 +151,25 @@ def test_solid_volume_and_net_outflow(coarse):
 
 
 def test_water_leaving_the_tissue_matches_its_shrinkage_better_at_smaller_steps(coarse, tmp_path_factory):
-    """The tissue's volume check over the first contraction at dt = 20, 10 and 5 s converges in dt
-    to its value on this mesh: -0.521, -0.598 and -0.600 % (at 10 s 0.002 % from the 5 s value,
-    at 20 s 0.079 %), all within 5 %. Guards the L-stable scheme: with the implicit midpoint rule
-    the check is +54, +35 and -114 % (its stiff modes ring undamped)."""
+    """The tissue's volume check over the first contraction at dt = 20, 10 and 5 s converges in dt,
+    monotonically, to its value on this mesh: +1.442, +1.392 and +1.387 % (at 10 s 0.006 % from
+    the 5 s value, at 20 s 0.056 %), all within 5 %. Guards the L-stable scheme: with the implicit
+    midpoint rule the check is +0.80, +1.75 and +1.43 % (its stiff modes ring undamped: not
+    monotone, and 0.63 % apart at 20 s)."""
     runs = [coarse] + [run(COARSE.replace(time=dict(dt=dt)), tmp_path_factory, f"dt{dt:g}") for dt in (10.0, 5.0)]
     mismatch = [volume_check(result.series, COARSE.protocol).mismatch for result in runs]
-    assert abs(mismatch[1] - mismatch[2]) < abs(mismatch[0] - mismatch[2]), mismatch
+    assert (mismatch[0] - mismatch[1]) * (mismatch[1] - mismatch[2]) > 0, mismatch
+    assert abs(mismatch[1] - mismatch[2]) < 0.5 * abs(mismatch[0] - mismatch[2]) < 1e-3, mismatch
     assert max(map(abs, mismatch)) < 0.05, mismatch
 
 
 def test_half_sponge_with_a_mirror_plane_matches_the_whole_one(coarse, tmp_path_factory):
     """The half model (``[sponge] mirror``: x >= 0, free slip for both phases on the plane x = 0),
     reported as the whole sponge, against the whole sponge on the same mesh sizes: the shrinkage
-    at the end of the canal contraction agrees to 3.4e-4 (its mesh differs), the solid volume is
-    conserved to 1e-8 and the water that left the body matches the shrinkage (0.72 %). Bugs it
-    catches: the mirror plane as a no-slip wall (shrinkage 3.4 % off), without its condition
-    (the solid leaks across it: solid volume drift 1.4e-3), the volumes not doubled."""
+    at the end of the canal contraction agrees to 3.1e-4 (its mesh differs), the solid volume is
+    conserved to 1e-8 (9.7e-10) and the water that left the body matches the shrinkage (2.7 %).
+    Bugs it catches: the mirror plane as a no-slip wall (shrinkage 4.6 % off), without its
+    condition (the solid leaks across it: solid volume drift 4.2e-4), the volumes not doubled."""
     from mpi4py import MPI
 
     comm = MPI.COMM_WORLD
@@ -180,12 +183,57 @@ def test_half_sponge_with_a_mirror_plane_matches_the_whole_one(coarse, tmp_path_
     assert abs(half.series["sponge_volume"][0] - coarse.series["sponge_volume"][0]) < 1e-6 * whole.shrinkage
 
 
+def wall_profile(result, geo, heights):
+    """The horizontal displacement towards the axis of the right wall's mid-line (mm) at ``heights``."""
+    from dolfinx import fem
+
+    from porodolfinx.forms import Fields
+    from porodolfinx.probes import PointProbe
+
+    msh = result.stepper.msh
+    space = fem.VectorFunctionSpace(msh, ("Lagrange", 1))
+    displacement = fem.Function(space)  # of the labels, X - x: > 0 where the tissue moved towards the axis
+    displacement.interpolate(fem.Expression(Fields.of(result.stepper.w).xi, space.element.interpolation_points()))
+    mid_wall = 0.5 * (geo.atrium_half_width + 0.5 * geo.body_width)
+    points = np.column_stack([np.full(len(heights), mid_wall), heights])
+    return PointProbe(msh, points).values(displacement)[:, 0]
+
+
+def test_ring_constricts_the_tip_without_bending_the_whole_wall(tmp_path_factory):
+    """2D, the ring alone (at 0.2; wall fibres, pump and plug off), at the end of the osculum's
+    constriction: the lip moves towards the axis and the wall below it hardly does, as in a shell:
+    a ring's pull on the free edge of a cylindrical wall (radius R, thickness t) decays as
+    exp(-beta z) cos(beta z), beta = (3 (1 - nu^2) / (R^2 t^2))^(1/4) = 2.1 /mm here, changing
+    sign pi / (2 beta) = 0.75 mm below the ring. Measured (size factor 1.4, serial): the lip
+    0.0211 mm, 0.75 mm below it 5.5 % of that, the sign change 0.90 mm below (the 3D quarter model
+    at size factor 2: 11 % and 1.0 mm). Bug it catches: the plane section without the
+    axisymmetric wall's hoop stiffness (``[material] hoop_stiffness = false``), a cantilever: the
+    lip 0.211 mm, 0.75 mm below it 42 %, no sign change."""
+    geo = COARSE.sponge
+    cfg = COARSE.replace(mesh=dict(size_factor=1.4), time=dict(t_end=150.0, dt=30.0), output=dict(interval=30.0),
+                         protocol=dict(ONE_CYCLE, rest_s=60.0, osculum_contraction_s=60.0, wall_amplitude=0.0,
+                                       osculum_closure=0.0, osculum_amplitude=0.2))
+    result = run(cfg, tmp_path_factory, "ring")
+    assert result.completed, result.message
+    lip = geo.body_height - geo.lip_depth
+    below = lip - np.linspace(0.0, lip - geo.base_thickness - 0.05, 41)  # from the lip down to the base
+    profile = wall_profile(result, geo, below)
+    assert profile[0] > 0.01, profile[0]  # mm, towards the axis
+    depth = lip - below
+    assert abs(np.interp(0.75, depth, profile)) < 0.15 * profile[0], profile
+    crossing = depth[np.argmax(profile < 0)]
+    assert profile.min() < 0 and 0.5 < crossing < 1.2, (crossing, profile)
+
+
 def test_quarter_3d_sponge_takes_a_step(tmp_path_factory):
-    """One step (60 s, the osculum contracting, no rest before) of the 3D quarter model of ``sneeze --dim 3`` on a
-    coarse mesh (size factor 6): Newton converges, the solid volume holds to 1e-3 and the sponge
-    shrinks by more than 0.1 % (0.72 %: the ring squeezes the lip). Bug it catches:
-    the osculum ring's stress F a0 (x) F a0 / |F a0|^2 without its floor, 0/0 on the ring's
-    axis, which the quarter mesh's cells touch (the first residual was NaN)."""
+    """One step (60 s, the osculum contracting, no rest before) of the 3D quarter model of
+    ``sneeze --dim 3`` on a coarse mesh (size factor 6), with its pump and without: Newton
+    converges, the solid volume holds to 1e-3, and the ring's squeeze shrinks the unpumped
+    sponge by more than 0.1 % (0.18 %) while the pump holds the pumped one at under a quarter of
+    that (0.013 %; on the finer meshes it inflates it, README). Bugs it catches: the osculum
+    ring's stress F a0 (x) F a0 / |F a0|^2 without its floor, 0/0 on the ring's axis, which the
+    quarter mesh's cells touch (the first residual was NaN); 3D defaults without the pump (the
+    two runs then agree)."""
     from mpi4py import MPI
 
     from porodolfinx.cli import sneeze_overrides
@@ -193,13 +241,18 @@ def test_quarter_3d_sponge_takes_a_step(tmp_path_factory):
     comm = MPI.COMM_WORLD
     cfg = SneezeConfig().replace(**sneeze_overrides(3, {})).replace(mesh=dict(size_factor=6.0), time=dict(t_end=60.0),
                                                                     protocol=dict(rest_s=0.0))
-    path = comm.bcast(str(tmp_path_factory.mktemp("quarter")) if comm.rank == 0 else None)
-    result = run_sneeze(cfg, path, comm, progress=False, plots=False)
-    assert result.completed, result.message
-    s = result.series
-    assert np.abs(s["solid_volume"] - s["solid_volume"][0]).max() < 1e-3 * s["solid_volume"][0]
-    assert s["sponge_volume"][-1] < (1 - 1e-3) * s["sponge_volume"][0], s["sponge_volume"]  # 0.27 %
-    assert result.stepper.pattern_growth == 0  # the ring's and mirror planes' couplings were sampled
+    shrinkage = {}
+    for pump in (True, False):
+        path = comm.bcast(str(tmp_path_factory.mktemp("quarter")) if comm.rank == 0 else None)
+        result = run_sneeze(cfg.replace(pump=dict(enabled=cfg.pump.enabled and pump)), path, comm, progress=False,
+                            plots=False)
+        assert result.completed, result.message
+        s = result.series
+        assert np.abs(s["solid_volume"] - s["solid_volume"][0]).max() < 1e-3 * s["solid_volume"][0]
+        assert result.stepper.pattern_growth == 0  # the ring's, pump's and mirror planes' couplings were sampled
+        shrinkage[pump] = 1 - s["sponge_volume"][-1] / s["sponge_volume"][0]
+    assert shrinkage[False] > 1e-3, shrinkage
+    assert shrinkage[True] < 0.25 * shrinkage[False], shrinkage
 
 
 def test_zero_activation_stays_at_rest(tmp_path_factory):
