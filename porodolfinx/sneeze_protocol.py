@@ -29,7 +29,9 @@ def smooth_ramp(levels, durations):
             return float(levels[-1])
         k = int(np.searchsorted(edges, t, side="right") - 1)
         tau = (t - edges[k]) / (edges[k + 1] - edges[k])
-        return float(levels[k] + (levels[k + 1] - levels[k]) * tau * tau * (3 - 2 * tau))
+        value = levels[k] + (levels[k + 1] - levels[k]) * tau * tau * (3 - 2 * tau)
+        # within the two levels also in round-off (a tension ramping to 0 must not reach -7e-18)
+        return float(min(max(value, min(levels[k], levels[k + 1])), max(levels[k], levels[k + 1])))
 
     return course
 

@@ -22,7 +22,10 @@ def test_protocol_follows_the_observed_sequence():
     p = ProtocolSection()
     schedule = SneezeSchedule(p)
     assert len(schedule.cycles) == p.cycles == 3
-    t = np.linspace(0, p.duration, 4001)
+    # and the times a run of 60 s steps reaches, accumulated in the solver's time unit (3D's
+    # default: a ramp's end at 1 - 1e-16 gave the ring's tension -6.9e-18 before the clamp)
+    unit = 0.0031622776601683794
+    t = np.concatenate([np.linspace(0, p.duration, 4001), np.cumsum(np.full(55, 60.0 / unit)) * unit])
     osculum = np.array([schedule.osculum_tension(x) for x in t])
     wall = np.array([schedule.wall_tension(x) for x in t])
     assert osculum.min() >= 0 and wall.min() >= 0
