@@ -263,6 +263,11 @@ class PorousModel:
         :class:`porodolfinx.hoop.HoopStiffness`): their energy is in E, so their power is dE/dt."""
         return [force for force in self.forces if hasattr(force, "energy_density")]
 
+    def external_forces(self):
+        """The other ``forces``: their power is in the energy balance's P."""
+        stored = self.potential_forces()
+        return [force for force in self.forces if not any(force is s for s in stored)]
+
     def rate_forms(self, f: Fields):
         """Dissipation int K |u_f - u_s|^2 (+ 2 mu_f g |eps(u_f)|^2) and active power at the state ``f``: the muscle's
         int u_s . div s = -int s : grad u_s (periodic) plus the work rate of the active forces."""
@@ -272,9 +277,7 @@ class PorousModel:
             dissipation = dissipation + ufl.inner(self.viscous_stress(f), ufl.grad(f.u_f))
         dissipation = dissipation * self.dx
         power = -ufl.inner(self.muscle_stress(f), ufl.grad(f.u_s))
-        for force in self.forces:
-            if hasattr(force, "energy_density"):  # its power is in dE/dt
-                continue
+        for force in self.external_forces():
             on_fluid, on_solid = force.densities(self, f)
             power = power + ufl.inner(on_fluid, f.u_f) + ufl.inner(on_solid, f.u_s)
         return dissipation, power * self.dx

@@ -307,7 +307,8 @@ class Sneeze(Scenario):
                                    canal_factor=1.0 / m.canal_permeability_ratio)
         material = dataclasses.replace(material, friction_field=self.valves)
         forces = [self.muscle] if self.muscle.has_hoops else []
-        young = young_modulus(1.0, m.shear_ratio)  # alpha = 1: the tissue modulus is the stress unit
+        model = self.core.model  # the potential's small-strain moduli, in units of the tissue modulus
+        young = young_modulus(model.alpha + model.beta * (1 - model.g0), model.shear)
         if geo.dim == 2 and m.hoop_stiffness and young > 0:
             forces.append(HoopStiffness(young, radius_floor=0.5 * geo.atrium_half_width))
         if cfg.protocol.osculum_closure > 0:

@@ -28,9 +28,9 @@ import ufl
 from dolfinx import fem
 
 from .exports import Export
-from .probes import PointProbe
 from .forms import Fields
 from .io import atomic_path
+from .probes import PointProbe
 from .sneeze_protocol import SneezeSchedule
 
 FRONT_SAMPLES = 24  # points along the wall tract
@@ -86,11 +86,13 @@ def cycle_outcomes(series: dict, protocol, opening_area: float) -> list[dict]:
 def resting_flow(series: dict, protocol) -> dict | None:
     """The mean osculum flux (mm^3/s) over the second half of the rest (the whole rest if it holds
     one output, as the 3D default's 60 s steps do), and in tissue volumes/h."""
+    if protocol.rest_s <= 0:
+        return None
     t = series["t"]
     rows = _window(t, 0.5 * protocol.rest_s, protocol.rest_s)
     if rows.size < 2:
         rows = _window(t, 0.0, protocol.rest_s)
-    if protocol.rest_s <= 0 or rows.size < 2:
+    if rows.size < 2:
         return None
     flux = float((series["expelled_volume"][rows[-1]] - series["expelled_volume"][rows[0]]) / (t[rows[-1]] - t[rows[0]]))
     return {"osculum_flux": flux, "body_volumes_per_hour": 3600.0 * flux / float(series["tissue_volume"][0])}

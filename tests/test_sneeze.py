@@ -234,18 +234,14 @@ def test_quarter_3d_sponge_takes_a_step(tmp_path_factory):
     ring's stress F a0 (x) F a0 / |F a0|^2 without its floor, 0/0 on the ring's axis, which the
     quarter mesh's cells touch (the first residual was NaN); 3D defaults without the pump (the
     two runs then agree)."""
-    from mpi4py import MPI
-
     from porodolfinx.cli import sneeze_overrides
 
-    comm = MPI.COMM_WORLD
     cfg = SneezeConfig().replace(**sneeze_overrides(3, {})).replace(mesh=dict(size_factor=6.0), time=dict(t_end=60.0),
                                                                     protocol=dict(rest_s=0.0))
     shrinkage = {}
     for pump in (True, False):
-        path = comm.bcast(str(tmp_path_factory.mktemp("quarter")) if comm.rank == 0 else None)
-        result = run_sneeze(cfg.replace(pump=dict(enabled=cfg.pump.enabled and pump)), path, comm, progress=False,
-                            plots=False)
+        # the pumped run keeps the 3D defaults' own pump setting
+        result = run(cfg.replace(pump=dict(enabled=cfg.pump.enabled and pump)), tmp_path_factory, "quarter")
         assert result.completed, result.message
         s = result.series
         assert np.abs(s["solid_volume"] - s["solid_volume"][0]).max() < 1e-3 * s["solid_volume"][0]
