@@ -108,7 +108,7 @@ def main() -> None:
         tables = {key: merged[key] for key in order if key in merged}
         meta["command"] = "/usr/bin/python3 benchmarks/poroelastic.py (" + ", ".join(args.only) + " rerun with --only)"
     (RESULTS / f"{stem}.json").write_text(json.dumps({"meta": meta, "tables": tables}, indent=1))
-    lines = [f"# Poroelastic benchmarks: errors against the analytical solutions\n",
+    lines = ["# Poroelastic benchmarks: errors against the analytical solutions\n",
              f"`{meta['command']}` on {meta['ranks']} rank(s). Errors as defined in porodolfinx/verification.py "
              "(pressure: max over nodes and outputs, relative to the load or p0; settlement: relative to the drained "
              "value; flux, label, strain: relative). Orders between successive rows.\n"]

@@ -2,7 +2,7 @@
 
 Each size factor runs the first cycle of the protocol of ``porodolfinx sneeze --dim 3`` (rest
 and one inflation-contraction cycle; its defaults otherwise,
-porodolfinx.cli.DEFAULT_3D: a quarter of the bath with mirror planes, dt = 60 s, the block
+porodolfinx/presets/sneeze_3d.toml: a quarter of the bath with mirror planes, dt = 60 s, the block
 solver set up afresh at every Newton iteration, exact Newton; size factor 1 is the default mesh) in
 this process group, e.g. on 2 ranks:
 
@@ -41,7 +41,7 @@ REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
 from geometry.sponge import cells_across_wall  # noqa: E402
-from porodolfinx.cli import sneeze_overrides  # noqa: E402  (the 3D defaults of the command line)
+from porodolfinx.sneeze_config import sneeze_overrides  # noqa: E402  (the 3D defaults of the command line)
 from porodolfinx.io import write_text  # noqa: E402
 from porodolfinx.driver import Driver  # noqa: E402
 from porodolfinx.sneeze import Sneeze  # noqa: E402

@@ -24,11 +24,10 @@ from dolfinx import cpp, fem
 from mpi4py import MPI
 
 from .config import ConfigError
+from .layout import LABEL_OF_PHASE, LAYOUT, VELOCITY_OF_PHASE
 
 PHASES = ("fluid", "solid")
 KINDS = ("no_slip", "free_slip", "open")
-FIELD_OF_PHASE = {"fluid": 2, "solid": 3}  # positions of u_f and u_s in the mixed space
-SOLID_LABEL, FLUID_LABEL, MULTIPLIER = 0, 1, 4
 
 
 class BoundaryError(ConfigError):
@@ -105,10 +104,8 @@ def dirichlet_conditions(V, msh, setup: BoundarySetup, doubly: bool, W=None) -> 
     W = V if W is None else W
     bcs = []
 
-    def zero_on(sub_path, facets):
-        sub_V, sub_W = V, W
-        for i in sub_path:
-            sub_V, sub_W = sub_V.sub(i), sub_W.sub(i)
+    def zero_on(field, component, facets):
+        sub_V, sub_W = LAYOUT.sub(V, field, component), LAYOUT.sub(W, field, component)
         space, _ = sub_W.collapse()
         dofs = fem.locate_dofs_topological((sub_W, space), fdim, facets)
         bcs.append(fem.dirichletbc(fem.Function(space), dofs, sub_V))
@@ -120,17 +117,17 @@ def dirichlet_conditions(V, msh, setup: BoundarySetup, doubly: bool, W=None) -> 
             if not doubly:
                 raise BoundaryError(f"[boundary] {condition.marker}: kind 'open' needs the doubly incompressible "
                                     "model (it prescribes the multiplier mu)")
-            zero_on((MULTIPLIER,), facets)
+            zero_on(LAYOUT.multiplier, None, facets)
             for c in range(dim):
-                zero_on((FLUID_LABEL, c), facets)
+                zero_on(LABEL_OF_PHASE["fluid"], c, facets)
             continue
         # the solid label moves as the solid does: anchored (X = x) or sliding along the wall (X . n = x . n)
-        fields = [FIELD_OF_PHASE[condition.phase]] + ([SOLID_LABEL] if condition.phase == "solid" else [])
+        fields = [VELOCITY_OF_PHASE[condition.phase]] + ([LABEL_OF_PHASE["solid"]] if condition.phase == "solid" else [])
         for field in fields:
             if condition.kind == "no_slip":
                 for c in range(dim):
-                    zero_on((field, c), facets)
+                    zero_on(field, c, facets)
             else:
                 for c, normal_facets in facets_by_normal_axis(msh, facets, condition.marker).items():
-                    zero_on((field, c), normal_facets)
+                    zero_on(field, c, normal_facets)
     return bcs

@@ -26,6 +26,7 @@ import numpy as np
 
 from .config import ConfigError
 from .io import atomic_path
+from .layout import LAYOUT as MIXED_LAYOUT
 
 SUBDIR = "checkpoint"
 META = "meta.json"
@@ -47,21 +48,20 @@ def _write_npz(path: Path, **arrays) -> None:
 
 
 def _dof_keys(stepper) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(local indices, integer keys (field * 4 + component), coordinates) of the owned dofs."""
+    """(local indices, integer keys (4 * field position + component), coordinates) of the owned dofs."""
     W = stepper.W
     owned = W.dofmap.index_map.size_local * W.dofmap.index_map_bs
     dim = stepper.msh.geometry.dim
     indices, keys, coords = [], [], []
-    for field in range(len(stepper.collapsed)):
-        sub = W.sub(field)
-        components = [sub.sub(c) for c in range(sub.num_sub_spaces)] if sub.num_sub_spaces else [sub]
-        for c, component in enumerate(components):  # scalar pieces: a blocked sub-space cannot tabulate
-            space, dofs = component.collapse()
-            dofs = np.asarray(dofs)
-            keep = dofs < owned
-            indices.append(dofs[keep])
-            keys.append(np.full(int(keep.sum()), 4 * field + c, dtype=np.int64))
-            coords.append(space.tabulate_dof_coordinates()[keep, :dim])
+    # scalar pieces: a blocked sub-space cannot tabulate
+    for field, c, component in MIXED_LAYOUT.scalar_subspaces(W):
+        c = c or 0
+        space, dofs = component.collapse()
+        dofs = np.asarray(dofs)
+        keep = dofs < owned
+        indices.append(dofs[keep])
+        keys.append(np.full(int(keep.sum()), 4 * MIXED_LAYOUT.index(field) + c, dtype=np.int64))
+        coords.append(space.tabulate_dof_coordinates()[keep, :dim])
     return np.concatenate(indices), np.concatenate(keys), np.concatenate(coords)
 
 
@@ -107,7 +107,7 @@ def write_checkpoint(outdir, stepper, config_text: str, driver_arrays: dict, dri
         _write_npz(state, keys=keys, coords=coords, values=values, history=history, history_dt=history_dt,
                    t=stepper.t, step=step)
         _write_npz(driver, **driver_arrays)
-        meta = dict(layout=LAYOUT, step=step, t=stepper.t, dt=float(stepper.dt.value), ranks=comm.size,
+        meta = dict(layout=LAYOUT, fields=list(MIXED_LAYOUT.names), step=step, t=stepper.t, dt=float(stepper.dt.value), ranks=comm.size,
                     global_size=stepper.w.vector.getSize(), config=config_text, driver=driver_scalars)
         with atomic_path(directory / META) as tmp:
             tmp.write_text(json.dumps(meta, indent=1))
@@ -130,6 +130,10 @@ def _check_complete(restart, directory: Path, meta) -> str | None:
         layout = meta.get("layout", "none") if isinstance(meta, dict) else "none"
         return (f"{where}: the checkpoint has state layout {layout}; this version of porodolfinx reads layout "
                 f"{LAYOUT} (continue it with the version that wrote it, or start afresh)")
+    if meta.get("fields", list(MIXED_LAYOUT.names)) != list(MIXED_LAYOUT.names):
+        return (f"{where}: the checkpoint holds the fields {', '.join(map(str, meta['fields']))}; this version of "
+                f"porodolfinx has {', '.join(MIXED_LAYOUT.names)} (continue it with the version that wrote it, "
+                "or start afresh)")
     missing = [key for key in META_KEYS if key not in meta]
     if missing:
         return f"{where}: {directory / META} lacks {', '.join(missing)}; the checkpoint is damaged"

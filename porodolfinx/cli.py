@@ -24,53 +24,93 @@ def _error(message: str) -> int:
     return EXIT_BAD_INPUT
 
 
-SNEEZE_ONLY_SECTIONS = ("sponge", "material", "protocol", "mesh")
-SNEEZE_BOUNDARY_KEYS = ("substrate", "bath_walls", "bath_top")  # [boundary] of a sneeze, not of a column
+def _load_run(args):
+    """The configuration of ``porodolfinx run``: the periodic box or the column, with a dt that
+    divides t_end and the output interval (refused before any mesh is built)."""
+    cfg = load_config(args.config)
+    from .timestepping import step_counts
+
+    step_counts(cfg)
+    return cfg
 
 
-def _peek_toml(path) -> dict:
-    """The file's tables if it is readable TOML, else {} (the config loader reports the error)."""
-    import tomllib
+def _load_reduced1d(args):
+    """The configuration of ``porodolfinx reduced1d``: the periodic interval only."""
+    cfg = load_config(args.config)
+    if not cfg.domain.periodic:
+        raise ConfigError("[domain] periodic = false: the reduced 1D solver solves the periodic interval only; "
+                          "run the column with 'porodolfinx run'")
+    return cfg
 
-    if path is None or not Path(path).is_file():
-        return {}
+
+def _load_sneeze(args):
+    """The configuration of ``porodolfinx sneeze``: the file, completed by ``--dim`` (in 3D the
+    preset porodolfinx/presets/sneeze_3d.toml where the file sets nothing) and the defaults."""
+    from .sneeze_config import load_sneeze_config
+
+    return load_sneeze_config(args.config, dim=args.dim)
+
+
+def _describe_run(cfg) -> str:
+    return f"{cfg.model.kind}, muscle {cfg.muscle.kind}, {cfg.domain.cells} cells, t_end = {cfg.time.t_end}"
+
+
+def _describe_sneeze(cfg) -> str:
+    return f"{cfg.sponge.dim}D, t_end = {cfg.end_time:g} s, dt = {cfg.time.dt:g} s"
+
+
+# subcommand -> (loader of its validated configuration, one line about it, its root dataclass)
+def _loaders() -> dict:
+    from .config import Config
+    from .sneeze_config import SneezeConfig
+
+    return {"run": (_load_run, _describe_run, Config), "reduced1d": (_load_reduced1d, _describe_run, Config),
+            "sneeze": (_load_sneeze, _describe_sneeze, SneezeConfig)}
+
+
+def _with_section_hint(err: ConfigError, command: str) -> ConfigError:
+    """An unknown section that belongs to another subcommand's files says which one."""
+    text = str(err)
+    if ": unknown section" not in text or not text.startswith("["):
+        return err
+    section = text[1:text.index("]")]
+    owners = [name for name, (_, _, root) in _loaders().items() if name != command and section in root.sections()]
+    if not owners:
+        return err
+    return ConfigError(f"{text} ([{section}] is a section of '{owners[0]}' files: "
+                       f"porodolfinx validate CONFIG --for {owners[0]})")
+
+
+def _resolved(args, command: str):
+    """The validated configuration of ``command`` from ``args``; with ``--print-config`` printed (rank 0)."""
+    loader = _loaders()[command][0]
     try:
-        return tomllib.loads(Path(path).read_text())
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError):
-        return {}
+        cfg = loader(args)
+    except ConfigError as err:
+        raise _with_section_hint(err, command) from None
+    if getattr(args, "print_config", False):
+        from .config import dumps_toml
+        from .parallel import is_root
 
-
-def _is_sneeze_config(path) -> bool:
-    tables = _peek_toml(path)
-    boundary = tables.get("boundary", {})
-    return any(section in tables for section in SNEEZE_ONLY_SECTIONS) or (
-        isinstance(boundary, dict) and any(key in boundary for key in SNEEZE_BOUNDARY_KEYS))
+        if is_root():
+            print(dumps_toml(cfg), end="", flush=True)
+    return cfg
 
 
 def _cmd_validate(args) -> int:
     from .parallel import root_print
 
-    if args.sneeze or _is_sneeze_config(args.config):
-        from .sneeze_config import load_sneeze_config
-
-        cfg = load_sneeze_config(args.config)
-        root_print(f"{args.config or '(defaults)'}: valid sneeze configuration ({cfg.sponge.dim}D, "
-                   f"t_end = {cfg.end_time:g} s, dt = {cfg.time.dt:g} s)")
-        return EXIT_OK
-    cfg = load_config(args.config)
-    from .timestepping import step_counts
-
-    step_counts(cfg)
-    root_print(f"{args.config or '(defaults)'}: valid ({cfg.model.kind}, muscle {cfg.muscle.kind}, "
-               f"{cfg.domain.cells} cells, t_end = {cfg.time.t_end})")
+    cfg = _resolved(args, args.for_command)
+    describe = _loaders()[args.for_command][1]
+    comment = "# " if args.print_config else ""  # after the printed configuration: keep it TOML
+    root_print(f"{comment}{args.config or '(defaults)'}: valid {args.for_command} configuration ({describe(cfg)})")
     return EXIT_OK
 
 
 def _cmd_reduced1d(args) -> int:
-    cfg = load_config(args.config)
-    if not cfg.domain.periodic:
-        raise ConfigError("[domain] periodic = false: the reduced 1D solver solves the periodic interval only; "
-                          "run the column with 'porodolfinx run'")
+    cfg = _resolved(args, "reduced1d")
+    if args.print_config:
+        return EXIT_OK
     from .parallel import root_print, world
 
     comm = world()
@@ -88,10 +128,9 @@ def _cmd_reduced1d(args) -> int:
 
 
 def _cmd_run(args) -> int:
-    cfg = load_config(args.config)
-    from .timestepping import step_counts
-
-    step_counts(cfg)  # refuse a dt that does not divide t_end / the output interval before any mesh
+    cfg = _resolved(args, "run")  # refuses a dt that does not divide t_end / the output interval before any mesh
+    if args.print_config:
+        return EXIT_OK
     from .interval import solve_interval
     from .parallel import root_print, world
 
@@ -111,42 +150,10 @@ def _cmd_run(args) -> int:
     return EXIT_OK if solution.completed else EXIT_SOLVER_STOPPED
 
 
-# `sneeze --dim 3`: what the config does not set. A quarter of the bath with mirror planes,
-# sized so that the wall (0.5 mm) is 3.3 cells across (h_body 0.15 mm, fibre tracts 0.1 mm)
-# while the bath coarsens within 1 mm of the body; steps of 60 s; the block solver with exact
-# Newton, its preconditioner set up afresh each iteration (kept: 50-100 % more Krylov iterations
-# here, slower; benchmarks/results/sneeze_3d.md)
-DEFAULT_3D = {"sponge": {"mirror": True, "body_layer": 0.1, "body_grading": 1.0, "fibre_grading": 0.5,
-                         "h_bath": 1.0, "h_surface": 0.15},
-              # the 2D defaults' model (water viscosity, pump, plug, the ring at 0.05, k = 1.5e-12 m^2);
-              # benchmarks/sneeze_3d.py measures the pump-off variant (PUMP_OFF_3D there)
-              "protocol": {"front_width": 0.5},
-              "time": {"dt": 60.0}, "output": {"interval": 60.0},
-              # Newton to 1e-11: the block solver's Krylov residual floors at 5e-12 in the valves' steps
-              "solver": {"linear_solver": "block", "reuse_jacobian": False, "atol": 1e-11}}
-
-
-def sneeze_overrides(dim: int | None, given: dict) -> dict:
-    """The sections ``--dim`` adds to a sneeze configuration whose tables are ``given``: the
-    dimension and, in 3D, what of :data:`DEFAULT_3D` the file does not set. A file that names
-    ``[solver] linear_solver`` keeps that solver's own defaults."""
-    if dim is None:
-        return {}
-    overrides = {"sponge": {"dim": dim}}
-    if dim == 3:
-        for section, values in DEFAULT_3D.items():
-            if section == "solver" and "linear_solver" in given.get(section, {}):
-                continue
-            unset = {k: v for k, v in values.items() if k not in given.get(section, {})}
-            if unset:
-                overrides.setdefault(section, {}).update(unset)
-    return overrides
-
-
 def _cmd_sneeze(args) -> int:
-    from .sneeze_config import load_sneeze_config
-
-    cfg = load_sneeze_config(args.config, sneeze_overrides(args.dim, _peek_toml(args.config)))
+    cfg = _resolved(args, "sneeze")
+    if args.print_config:
+        return EXIT_OK
     from .checkpoint import StopRequest
     from .parallel import root_print, world
     from .sneeze import run_sneeze
@@ -171,19 +178,26 @@ def build_parser() -> argparse.ArgumentParser:
         if output:
             p.add_argument("--output", "-o", type=Path, default=Path("output") / name, help="output directory")
             p.add_argument("--quiet", "-q", action="store_true", help="no progress line")
+            p.add_argument("--print-config", action="store_true",
+                           help="print the resolved configuration (every default filled in) and exit without running")
         p.set_defaults(func=func)
         return p
+
+    dim_help = ("2D section (default) or the 3D quarter model (defaults: porodolfinx/presets/sneeze_3d.toml; its "
+                "three cycles took 1 h 23 min on 2 ranks of a shared 2-core machine, "
+                "benchmarks/results/sneeze_3d_protocol.json)")
 
     run = add("run", _cmd_run, "solve the model with FEniCSx on the periodic interval [-L, L) (MPI-parallel)")
     run.add_argument("--restart", type=Path, default=None, metavar="DIR",
                      help="continue from the checkpoint in DIR/checkpoint (same number of MPI ranks)")
     add("reduced1d", _cmd_reduced1d, "solve the paper's reduced 1D equations for the back-to-labels maps")
-    validate = add("validate", _cmd_validate, "check a configuration file (run or sneeze) and exit", output=False)
-    validate.add_argument("--sneeze", action="store_true",
-                          help="check as a sneeze configuration (automatic when it has a sneeze-only section)")
+    validate = add("validate", _cmd_validate, "check a configuration file for a subcommand and exit", output=False)
+    validate.add_argument("--for", dest="for_command", choices=("run", "reduced1d", "sneeze"), default="run",
+                          help="the subcommand the file is for (default: run)")
+    validate.add_argument("--dim", type=int, choices=(2, 3), default=None, help="with --for sneeze: as sneeze --dim")
+    validate.add_argument("--print-config", action="store_true", help="also print the resolved configuration")
     sneeze = add("sneeze", _cmd_sneeze, "a sponge in its water bath contracts and expels water (2D or 3D, MPI-parallel)")
-    sneeze.add_argument("--dim", type=int, choices=(2, 3), default=None,
-                        help="2D section (default) or the 3D quarter model (about 25 min on 2 ranks)")
+    sneeze.add_argument("--dim", type=int, choices=(2, 3), default=None, help=dim_help)
     sneeze.add_argument("--restart", type=Path, default=None, metavar="DIR",
                         help="continue from the checkpoint in DIR/checkpoint (same number of MPI ranks)")
     return parser

@@ -608,19 +608,26 @@ def config_from_dict(data: dict, root: type = Config):
     return root(**built)
 
 
-def load_config(path: str | Path | None, root: type = Config):
-    """Read and validate a TOML configuration file; ``None`` gives the defaults."""
+def load_toml(path: str | Path | None) -> dict:
+    """The tables of a TOML file (``None``: no file, {}); a missing or malformed file is a
+    :class:`ConfigError`."""
     if path is None:
-        return root()
+        return {}
     path = Path(path)
     if not path.is_file():
         raise ConfigError(f"config file {str(path)!r}: does not exist")
     try:
         with path.open("rb") as f:
-            data = tomllib.load(f)
-    except tomllib.TOMLDecodeError as err:
+            return tomllib.load(f)
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
         raise ConfigError(f"config file {str(path)!r}: not valid TOML ({err})") from None
-    return config_from_dict(data, root)
+
+
+def load_config(path: str | Path | None, root: type = Config):
+    """Read and validate a TOML configuration file; ``None`` gives the defaults."""
+    if path is None:
+        return root()
+    return config_from_dict(load_toml(path), root)
 
 
 def _toml_value(value) -> str:

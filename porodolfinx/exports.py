@@ -14,6 +14,8 @@ from pathlib import Path
 import numpy as np
 from dolfinx import fem, io
 
+from .layout import LAYOUT
+
 
 class Export:
     """The do-nothing base: override what the export needs."""
@@ -80,7 +82,7 @@ class AxisProfiles(Export):
 
     A Lagrange field's vertex values are its dofs there, read straight from the state array
     through the sub-space dof maps (collapsing the MPC state segfaults under MPI).
-    ``fields``: name -> field index of the stepper; the axis runs from ``start`` to ``stop`` with
+    ``fields``: profile name -> field name of the mixed space (:data:`porodolfinx.layout.LAYOUT`); the axis runs from ``start`` to ``stop`` with
     vertices every ``h``; ``periodic``: ``stop`` is the image of ``start`` and left out.
     """
 
@@ -92,8 +94,7 @@ class AxisProfiles(Export):
         self.indices, self.order = {}, {}
         self.x = None
         for field in set(self.fields.values()):
-            sub = W.sub(field)
-            space, dofs = (sub.sub(0) if sub.num_sub_spaces else sub).collapse()
+            space, dofs = LAYOUT.sub(W, field, 0).collapse()
             coords = space.tabulate_dof_coordinates()
             x = coords[:, 0]
             dofs = np.asarray(dofs)

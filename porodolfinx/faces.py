@@ -50,9 +50,9 @@ from petsc4py import PETSc
 from .boundary import (BoundaryCondition, BoundaryError, BoundarySetup, dirichlet_conditions, dirichlet_dofs,
                        facets_by_normal_axis)
 from .config import PRESSURE_FACES, Config
-from .forms import measure
+from .forms import Fields, measure
+from .layout import LAYOUT
 
-FIELD_XI, FIELD_PHI, FIELD_U_F, FIELD_U_S, FIELD_LAM = range(5)
 FACE_MARKERS = {"left": 1, "right": 2, "bottom": 3, "top": 4, "back": 5, "front": 6}
 FACE_PLANES = {"left": (0, "lower"), "right": (0, "upper"), "bottom": (1, "lower"), "top": (1, "upper"),
                "back": (2, "lower"), "front": (2, "upper")}  # face -> (normal axis, side of the box)
@@ -159,15 +159,17 @@ class ColumnFaces:
         setup = BoundarySetup(self.facet_tags, self.markers, conditions)
         bcs = dirichlet_conditions(space, self.msh, setup, self.doubly, W=W)
         fdim = self.msh.topology.dim - 1
-        Q, _ = W.sub(FIELD_LAM).collapse()
+        lam = LAYOUT.multiplier
+        Q, _ = LAYOUT.sub(W, lam).collapse()
         for face in self.pressure_faces():
             if face not in self._pressure_values:  # one Function per face, for W and the MPC's space alike
                 value = fem.Function(Q)
                 value.x.array[:] = self.load.factor(0.0) * self.pressure(face)
                 self._pressure_values[face] = (value, self.pressure(face))
             value = self._pressure_values[face][0]
-            dofs = fem.locate_dofs_topological((W.sub(FIELD_LAM), Q), fdim, self.facet_tags.find(self.markers[face]))
-            bcs.append(fem.dirichletbc(value, dofs, space.sub(FIELD_LAM)))
+            dofs = fem.locate_dofs_topological((LAYOUT.sub(W, lam), Q), fdim,
+                                               self.facet_tags.find(self.markers[face]))
+            bcs.append(fem.dirichletbc(value, dofs, LAYOUT.sub(space, lam)))
         return bcs
 
     def add_constraints(self, mpc, W, bcs) -> None:
@@ -183,8 +185,8 @@ class ColumnFaces:
         bs = W.dofmap.index_map_bs
         owned_size = W.dofmap.index_map.size_local * bs
         candidates = []
-        for field in (FIELD_U_S, FIELD_U_F):
-            sub = W.sub(field).sub(self.plate_axis) if W.sub(field).num_sub_spaces else W.sub(field)
+        for field in ("u_s", "u_f"):
+            sub = LAYOUT.sub(W, field, self.plate_axis)
             space, _ = sub.collapse()
             dofs_W, dofs_space = fem.locate_dofs_topological((sub, space), fdim, facets)
             points = space.tabulate_dof_coordinates()[dofs_space]
@@ -214,8 +216,8 @@ class ColumnFaces:
     # -- the weak form's boundary terms --------------------------------------------------
     def residual(self, model, mid, end, lam, tests):
         """The boundary terms of the faces (see the module docstring); ``mid``/``end`` the fields at
-        the scheme's evaluation state and at the step end, ``lam`` the multiplier, ``tests`` (eta_s, eta_f, v_f, v_s, q)."""
-        _eta_s, _eta_f, v_f, v_s, q = tests
+        the scheme's evaluation state and at the step end, ``lam`` the multiplier, ``tests`` the test functions (:class:`porodolfinx.forms.Fields`)."""
+        v_f, v_s, q = tests.u_f, tests.u_s, tests.lam
         n = ufl.FacetNormal(self.msh)
         g = model.porosity(mid)
         rho_s = model.solid_density(mid)
@@ -248,12 +250,10 @@ class ColumnFaces:
     def settlement_form(self, w, face: str):
         """Mean inward displacement of the solid on ``face``: int xi . n ds / area (the solid now
         at the face came from X = x + xi, so its displacement is -xi)."""
-        xi = ufl.split(w)[FIELD_XI]
+        xi = Fields.of(w).xi
         return ufl.dot(xi, ufl.FacetNormal(self.msh)) / self._area(face) * self.ds(self.markers[face])
 
     def fluid_flux_form(self, model, w, face: str):
         """Fluid volume leaving through ``face`` per unit time, int g u_f . n ds."""
-        from .forms import Fields
-
         f = Fields.of(w)
         return model.porosity(f) * ufl.dot(f.u_f, ufl.FacetNormal(self.msh)) * self.ds(self.markers[face])

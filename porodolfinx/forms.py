@@ -1,9 +1,10 @@
 """Weak forms of both models on a fixed Eulerian mesh, any dimension (DESIGN.md section 2).
 
-Unknowns (one mixed function, this order): solid label displacement xi (X = x + xi),
-fluid label displacement phi (Y = x + phi), fluid and solid velocities u_f, u_s, and
-the multiplier lam: mu of div(g u_f + (1-g) u_s) = 0 (doubly incompressible) or the
-pressure p = dV/dg projected onto continuous functions (compressible matrix).
+Unknowns (one mixed function, declared once in :mod:`porodolfinx.layout`): solid label
+displacement xi (X = x + xi), fluid label displacement phi (Y = x + phi), fluid and solid
+velocities u_f, u_s, and the multiplier lam: mu of div(g u_f + (1-g) u_s) = 0 (doubly
+incompressible) or the pressure p = dV/dg projected onto continuous functions (compressible
+matrix).
 
 Strong form (doubly incompressible, `expressions_explicit_doubly_incompress`,
 `momentum_solid_ii`, momenta in conservation form):
@@ -37,6 +38,7 @@ import ufl
 from .config import Config
 from .friction import friction_law
 from .kinematics import LabelKinematics, porosity_from_fluid_label, solid_fraction
+from .layout import LAYOUT
 from .materials import UniformMaterial
 from .muscle import LabelMuscle
 from .potentials import potential_from_config, require_pressure_free, stress_and_pressure
@@ -57,22 +59,45 @@ def measure(kind: str, msh, cfg: Config, subdomain_data=None):
                        metadata={"quadrature_degree": quadrature_degree(cfg)})
 
 
-@dataclasses.dataclass(frozen=True)
 class Fields:
-    """The unknowns at one time level (UFL expressions)."""
+    """The fields of the mixed space (:data:`porodolfinx.layout.LAYOUT`) at one time level, as UFL
+    expressions, by name (``f.xi``, ``f.u_s``, ...): the unknowns, or the test functions that
+    test each field's equation. Built positionally in the layout's order or by keyword."""
 
-    xi: ufl.core.expr.Expr
-    phi: ufl.core.expr.Expr
-    u_f: ufl.core.expr.Expr
-    u_s: ufl.core.expr.Expr
-    lam: ufl.core.expr.Expr
+    __slots__ = ("_values",)
+
+    def __init__(self, *values, **named):
+        if values and named:
+            raise TypeError("Fields: give the values in the layout's order or by name, not both")
+        if values:
+            if len(values) != len(LAYOUT):
+                raise TypeError(f"Fields: {len(values)} values for the fields {', '.join(LAYOUT.names)}")
+            named = dict(zip(LAYOUT.names, values))
+        missing = [name for name in LAYOUT.names if name not in named]
+        unknown = [name for name in named if name not in LAYOUT.names]
+        if missing or unknown:
+            raise TypeError(f"Fields: missing {missing}, unknown {unknown}; fields: {', '.join(LAYOUT.names)}")
+        object.__setattr__(self, "_values", {name: named[name] for name in LAYOUT.names})
+
+    def __getattr__(self, name):
+        try:
+            return object.__getattribute__(self, "_values")[name]
+        except KeyError:
+            raise AttributeError(f"no field {name!r}; fields: {', '.join(LAYOUT.names)}") from None
+
+    def __setattr__(self, name, value):
+        raise dataclasses.FrozenInstanceError(f"cannot assign to field {name!r}")
 
     @classmethod
     def of(cls, w) -> "Fields":
-        return cls(*ufl.split(w))
+        """The parts of a mixed function, test or trial function."""
+        return cls(**LAYOUT.split(w))
 
     def values(self) -> list:
-        return [getattr(self, field.name) for field in dataclasses.fields(self)]  # astuple would deep-copy
+        return list(self._values.values())
+
+    def items(self):
+        return self._values.items()
 
     def midpoint(self, other: "Fields") -> "Fields":
         return Fields(*(0.5 * (a + b) for a, b in zip(self.values(), other.values())))
@@ -172,7 +197,7 @@ class PorousModel:
         new, old = Fields.of(w), Fields.of(w_old)
         prev = Fields.of(w_prev) if w_prev is not None else old
         return self.weak_form(self.step_rates(scheme, new, old, prev), scheme.evaluation(new, old), new, new.lam,
-                              ufl.TestFunctions(w.function_space))
+                              Fields.of(ufl.TestFunction(w.function_space)))
 
     def step_rates(self, scheme, new: Fields, old: Fields, prev: Fields) -> Rates:
         """The differenced time derivatives of one step: momenta in conservation form (rho from
@@ -187,7 +212,8 @@ class PorousModel:
                      phi=scheme.rate(new.phi, old.phi, prev.phi, self.dt))
 
     def weak_form(self, rates: "Rates", mid: Fields, end: Fields, lam, tests):
-        """The equations tested with ``tests`` = (eta_s, eta_f, v_f, v_s, q): time derivatives
+        """The equations tested with ``tests`` (a :class:`Fields` of test functions: eta_s of xi,
+        eta_f of phi, v_f, v_s of the velocities, q of the multiplier): time derivatives
         ``rates``, every other term at the state ``mid``, the constraint at ``end``, and ``lam``
         the multiplier (mu, or the projected pressure p), at the scheme's time.
 
@@ -195,7 +221,7 @@ class PorousModel:
         exact derivatives and values (:mod:`porodolfinx.manufactured`), so both go through
         the same terms.
         """
-        eta_s, eta_f, v_f, v_s, q = tests
+        eta_s, eta_f, v_f, v_s, q = tests.xi, tests.phi, tests.u_f, tests.u_s, tests.lam
         dx = self.dx
         g = self.porosity(mid)
         rs = self.solid_density(mid)

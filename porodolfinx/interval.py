@@ -105,11 +105,12 @@ def set_initial_labels(stepper: TimeStepper, cfg: Config) -> None:
     def vector(values):
         return np.vstack([values] + [np.zeros_like(values)] * (dim - 1))
 
-    stepper.set_initial(0, lambda x: vector(initial_labels(cfg, x[0])[0]))
-    stepper.set_initial(1, lambda x: vector(initial_labels(cfg, x[0])[1]))
+    stepper.set_initial("xi", lambda x: vector(initial_labels(cfg, x[0])[0]))
+    stepper.set_initial("phi", lambda x: vector(initial_labels(cfg, x[0])[1]))
 
 
-PROFILE_FIELDS = {"xi": 0, "phi": 1, "u_s": 3, "u_f": 2, "pressure": 4}  # pressure: mu, or p = dV/dg
+# profile name -> field of the mixed space; pressure: mu, or p = dV/dg
+PROFILE_FIELDS = {"xi": "xi", "phi": "phi", "u_s": "u_s", "u_f": "u_f", "pressure": "lam"}
 
 
 class PeriodicBox(Scenario):

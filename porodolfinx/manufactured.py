@@ -42,7 +42,10 @@ from .forms import Fields, Rates
 from .kinematics import identity
 from .materials import UniformMaterial
 from .scenario import Scenario, Schedule
-from .timestepping import FIELD_NAMES, SolverError, TimeStepper
+from .layout import LAYOUT
+from .timestepping import SolverError, TimeStepper
+
+FIELD_NAMES = LAYOUT.names  # the error and difference keys, in the layout's order
 
 
 def _interpolated(space, exact):
@@ -135,15 +138,19 @@ class ManufacturedForcing:
         tdim = msh.topology.dim
         msh.topology.create_connectivity(tdim - 1, tdim)
         facets = mesh.exterior_facet_indices(msh.topology)
-        end = self.solution.fields(self.x, self.t_new).values()
+        end = self.solution.fields(self.x, self.t_new)
         mid = self.solution.fields(self.x, self.t_mid)
         bcs = []
-        for i in range(len(FIELD_NAMES) if doubly else len(FIELD_NAMES) - 1):
-            if i not in self._boundary_values:  # the stepper asks twice (its W and the constrained space)
-                self._boundary_values[i] = _interpolated(W.sub(i).collapse()[0], mid.lam if i == 4 else end[i])
-            value = self._boundary_values[i][0]
-            dofs = fem.locate_dofs_topological((W.sub(i), value.function_space), tdim - 1, facets)
-            bcs.append(fem.dirichletbc(value, dofs, space.sub(i)))
+        for name in LAYOUT.names:
+            multiplier = name == LAYOUT.multiplier
+            if multiplier and not doubly:  # the projected pressure is algebraic: no boundary values
+                continue
+            if name not in self._boundary_values:  # the stepper asks twice (its W and the constrained space)
+                exact = getattr(mid if multiplier else end, name)
+                self._boundary_values[name] = _interpolated(LAYOUT.sub(W, name).collapse()[0], exact)
+            value = self._boundary_values[name][0]
+            dofs = fem.locate_dofs_topological((LAYOUT.sub(W, name), value.function_space), tdim - 1, facets)
+            bcs.append(fem.dirichletbc(value, dofs, LAYOUT.sub(space, name)))
         return bcs
 
     def update(self, t_eval: float, t_new: float) -> None:
@@ -200,9 +207,9 @@ class ManufacturedBox(Scenario):
         msh = box_mesh(self.cfg.domain.dim, self.cells, comm)
         stepper = self.stepper = TimeStepper(self.cfg, msh, forcing=self.forcing(self.solution, msh))
         x = ufl.SpatialCoordinate(msh)
-        initial = self.solution.fields(x, fem.Constant(msh, PETSc.ScalarType(0.0))).values()
-        for i, exact in enumerate(initial):
-            collapsed, dofs = stepper.collapsed[i]
+        initial = self.solution.fields(x, fem.Constant(msh, PETSc.ScalarType(0.0)))
+        for name, exact in initial.items():
+            collapsed, dofs = stepper.collapsed[name]
             stepper.w.x.array[np.asarray(dofs)] = _interpolated(collapsed, exact)[0].x.array
         stepper.w.x.scatter_forward()
         return stepper
@@ -218,8 +225,8 @@ class ManufacturedBox(Scenario):
         exact_mid = solution.fields(x, fem.Constant(msh, PETSc.ScalarType(t_lam)))
         dx = ufl.dx(domain=msh, metadata={"quadrature_degree": 4 * self.cfg.fem.degree + 2})
         errors = {}
-        for name, h, e in zip(FIELD_NAMES, Fields.of(stepper.w).values(), exact_end.values()):
-            if name == "lam":
+        for (name, h), e in zip(Fields.of(stepper.w).items(), exact_end.values()):
+            if name == LAYOUT.multiplier:
                 e = exact_mid.lam
             errors[name] = math.sqrt(stepper.integral(fem.form(ufl.inner(h - e, h - e) * dx)))
         return errors
@@ -234,7 +241,7 @@ def run_manufactured(cfg: Config, cells: int, steps: int, solution: Manufactured
     if not result.completed:
         raise SolverError(result.message)
     stepper = result.stepper
-    fields = {name: stepper.gathered(i) for i, name in enumerate(FIELD_NAMES)}
+    fields = {name: stepper.gathered(name) for name in FIELD_NAMES}
     return ManufacturedRun(cells=cells, dt=cfg.time.dt, steps=steps, unknowns=stepper.W.dofmap.index_map.size_global,
                            errors=scenario.errors(), newton_iterations=result.newton_per_step,
                            linear_iterations=list(stepper.linear_iterations), fields=fields)

@@ -96,10 +96,11 @@ from petsc4py import PETSc
 
 from .boundary import dirichlet_dofs
 from .forms import Fields
+from .layout import LAYOUT
 
 SPLITS_DOUBLY = ("labels", "velocity", "mu")
 SPLITS_COMPRESSIBLE = ("labels", "p", "velocity")
-FIELDS_OF_SPLIT = {"labels": (0, 1), "velocity": (2, 3), "mu": (4,), "p": (4,)}
+FIELDS_OF_SPLIT = {"labels": ("xi", "phi"), "velocity": ("u_f", "u_s"), "mu": ("lam",), "p": ("lam",)}
 # the Krylov solve's absolute tolerance over Newton's atol: the update it gives brings Newton's
 # residual below atol; at 0.01, the coarse 3D sneeze's closed-ostia steps spent about 290 of
 # their 400 Krylov iterations on the last Newton iteration's solve, grinding to 1e-13
@@ -431,7 +432,7 @@ class BlockPreconditioner:
         self.screened_form = fem.form(self._screened_form(model, stepper.w.function_space, schur)) if self.doubly else None
         self.viscous_form = None  # the lumped mass weighted by 1/w of the Schur's viscous part
         if self.doubly and schur[3] is not None:
-            q = ufl.TestFunctions(stepper.w.function_space)[4]
+            q = Fields.of(ufl.TestFunction(stepper.w.function_space)).lam
             self.viscous_form = fem.form(schur[3] * q * model.dx)
         self.local_rows = {split: stepper.owned_dofs(FIELDS_OF_SPLIT[split]) for split in self.splits}
         start = stepper.W.dofmap.index_map.local_range[0] * stepper.W.dofmap.index_map_bs
@@ -439,29 +440,19 @@ class BlockPreconditioner:
         # sub-matrices need)
         self.index_sets = {split: PETSc.IS().createGeneral((rows + start).astype(PETSc.IntType), comm=stepper.comm)
                            for split, rows in self.local_rows.items()}
-        self.is_solid_velocity = PETSc.IS().createGeneral((stepper.owned_dofs((3,)) + start).astype(PETSc.IntType),
+        self.is_solid_velocity = PETSc.IS().createGeneral((stepper.owned_dofs(("u_s",)) + start).astype(PETSc.IntType),
                                                           comm=stepper.comm)
         self.failure = ""  # set by an inner solve that failed
         self.split_solvers = {}  # name -> KSP, once configure() has defined the splits
 
     # -- forms ---------------------------------------------------------------------------
-    @staticmethod
-    def _components(dim: int, parts) -> ufl.core.expr.Expr:
-        """A mixed-space vector from its five parts (labels and velocities of length dim)."""
-        values = []
-        for part, size in zip(parts, (dim, dim, dim, dim, 1)):
-            if part is None:
-                values += [0] * size
-            else:
-                values += [part[i] for i in range(dim)] if size > 1 else [part]
-        return ufl.as_vector(values)
-
     def _preconditioner_form(self, model, J, mid: Fields, schur):
         """P from the stepper's Jacobian ``J`` (a UFL form) at the scheme's state ``mid``."""
         dim = model.dim
         test, trial = sorted(J.arguments(), key=lambda argument: argument.number())
-        d_xi, d_phi, d_uf, d_us, d_lam = ufl.split(trial)
-        eta_s, eta_f, v_f, v_s, q = ufl.split(test)
+        d, v = Fields.of(trial), Fields.of(test)
+        d_xi, d_phi, d_uf, d_us, d_lam = d.xi, d.phi, d.u_f, d.u_s, d.lam
+        eta_s, eta_f, v_f, v_s, q = v.xi, v.phi, v.u_f, v.u_s, v.lam
         dt = model.dt
         # the linearised label update of one step: c delta xi + theta (grad delta xi u_s + H delta u_s)
         # = 0 (c the rate's factor of the new level, theta the new level's weight in the evaluated
@@ -475,18 +466,17 @@ class BlockPreconditioner:
             d_us = self.solid_velocity_of(model, mid, d_us)
         else:  # the transport of delta xi left out: delta xi = -lag H delta u_s
             xi_eliminated = -lag * model.solid(mid).H * d_us
-        labels_only = self._components(dim, (d_xi, d_phi, None, None, None))
-        form = ufl.replace(J, {trial: labels_only, test: self._components(dim, (eta_s, eta_f, None, None, None))})
-        velocity_rows = self._components(dim, (None, None, v_f, v_s, None))
-        velocity = self._components(dim, (xi_eliminated, phi_eliminated, d_uf, d_us, None))
+        labels_only = LAYOUT.vector(dim, dict(xi=d_xi, phi=d_phi))
+        form = ufl.replace(J, {trial: labels_only, test: LAYOUT.vector(dim, dict(xi=eta_s, phi=eta_f))})
+        velocity_rows = LAYOUT.vector(dim, dict(u_f=v_f, u_s=v_s))
+        velocity = LAYOUT.vector(dim, dict(xi=xi_eliminated, phi=phi_eliminated, u_f=d_uf, u_s=d_us))
         form += ufl.replace(J, {trial: velocity, test: velocity_rows})
         if not self.doubly:
             # the pressure's own rows (a mass matrix). Its stiffness in the velocity rows,
             # A_Up A_pp^-1 A_pL A_LL^-1 A_LU, is a grad-div through two L2 projections; the
             # unprojected (broken) grad-div penalises element-scale modes the projection does
             # not and did worse than leaving it out (see the module docstring)
-            form += ufl.replace(J, {trial: self._components(dim, (None, None, None, None, d_lam)),
-                                    test: self._components(dim, (None, None, None, None, q))})
+            form += ufl.replace(J, {trial: LAYOUT.vector(dim, dict(lam=d_lam)), test: LAYOUT.vector(dim, dict(lam=q))})
         else:
             c0 = schur[0]
             form += c0 * ufl.inner(ufl.grad(d_lam), ufl.grad(q)) * model.dx
@@ -501,7 +491,7 @@ class BlockPreconditioner:
     def _velocity_transform_forms(self, model, W, mid: Fields):
         """(B, M): int v_s . (H^-1 (y + lag grad y u_s)) and the u_s mass matrix, so that
         delta u_s = M^-1 B y."""
-        y, v_s = ufl.TrialFunctions(W)[3], ufl.TestFunctions(W)[3]
+        y, v_s = Fields.of(ufl.TrialFunction(W)).u_s, Fields.of(ufl.TestFunction(W)).u_s
         return (fem.form(ufl.inner(self.solid_velocity_of(model, mid, y), v_s) * model.dx),
                 fem.form(ufl.inner(y, v_s) * model.dx))
 
@@ -535,7 +525,7 @@ class BlockPreconditioner:
     @staticmethod
     def _screened_form(model, V, schur):
         _, mass, laplace, _ = schur
-        lam, q = ufl.TrialFunctions(V)[4], ufl.TestFunctions(V)[4]
+        lam, q = Fields.of(ufl.TrialFunction(V)).lam, Fields.of(ufl.TestFunction(V)).lam
         return (mass * lam * q + laplace * ufl.inner(ufl.grad(lam), ufl.grad(q))) * model.dx
 
     # -- setup ---------------------------------------------------------------------------
@@ -617,7 +607,7 @@ class BlockPreconditioner:
             if PETSc.Options().getBool(prefix + "fieldsplit_velocity_translations", not self._velocity_anchored()):
                 nodal = TranslationCorrection(nodal, self._translation_positions(), self.stepper.comm)
             if self.transform is not None:
-                positions = np.searchsorted(self.local_rows["velocity"], self.stepper.owned_dofs((3,)))
+                positions = np.searchsorted(self.local_rows["velocity"], self.stepper.owned_dofs(("u_s",)))
                 nodal = TransportedLabelVelocity(nodal, self.transform, positions,
                                                  prefix + "fieldsplit_velocity_mass_", self)
             sub.setPythonContext(nodal)
@@ -636,7 +626,7 @@ class BlockPreconditioner:
         owned = stepper.W.dofmap.index_map.size_local * stepper.W.dofmap.index_map_bs
         fixed = np.concatenate([np.asarray(stepper.mpc.slaves), dirichlet_dofs(stepper.bcs)])
         columns = []
-        for field in (2, 3):
+        for field in ("u_f", "u_s"):
             space, dofs = stepper.collapsed[field]
             nodal = np.asarray(dofs).reshape(-1, space.dofmap.index_map_bs)
             for component in nodal.T:
@@ -656,7 +646,7 @@ class BlockPreconditioner:
         owned = stepper.W.dofmap.index_map.size_local * stepper.W.dofmap.index_map_bs
         split_rows = self.local_rows["velocity"]
         nodes = []
-        for field in (2, 3):
+        for field in ("u_f", "u_s"):
             space, dofs = stepper.collapsed[field]
             bs = space.dofmap.index_map_bs
             count = space.dofmap.index_map.size_local

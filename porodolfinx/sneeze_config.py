@@ -150,8 +150,9 @@ class PumpSection:
     """The choanocyte pump (porodolfinx.sneeze.ChoanocytePump): the flagella drive the water
     through the choanosome (the walls inside the dermal layer) towards the atrium; the reaction
     acts on the tissue. speed: the slip velocity of the water through the tissue it drives, um/s
-    (ASSUMED 100 um/s: with the default tissue the sponge then pumps some hundred body volumes
-    per hour at rest; demosponges pump up to 900, Ludeman et al. 2017, J Exp Biol 220:995)."""
+    (ASSUMED 10 um/s: the default 2D sponge then pumps 39.9 tissue volumes per hour at rest, the
+    3D default 12.6 (README, the sneeze's tables); demosponges pump up to 900, Ludeman et al. 2017,
+    J Exp Biol 220:995)."""
 
     enabled: bool = True
     speed: float = 10.0
@@ -284,11 +285,49 @@ class SneezeConfig(SectionedConfig):
         return self.time.t_end or self.protocol.duration
 
 
-def load_sneeze_config(path, overrides: dict | None = None) -> SneezeConfig:
-    """A partial TOML file completed from the defaults; ``overrides`` as ``{section: {key: value}}``."""
-    from .config import load_config
+PRESET_3D = Path(__file__).parent / "presets" / "sneeze_3d.toml"
 
-    cfg = load_config(path, SneezeConfig)
+
+def preset_3d() -> dict:
+    """The 3D sneeze's defaults (``presets/sneeze_3d.toml``) as ``{section: {key: value}}``,
+    validated as a sneeze configuration file of dimension 3."""
+    from .config import ConfigError, config_from_dict, load_toml
+
+    data = load_toml(PRESET_3D)
+    try:
+        config_from_dict({**data, "sponge": {**data.get("sponge", {}), "dim": 3}}, SneezeConfig)
+    except ConfigError as err:
+        raise ConfigError(f"{PRESET_3D}: {err}") from None
+    return data
+
+
+def sneeze_overrides(dim: int | None, given: dict) -> dict:
+    """The sections ``--dim`` adds to a sneeze configuration whose tables are ``given``: the
+    dimension and, in 3D, what of :func:`preset_3d` the file does not set. A file that names
+    ``[solver] linear_solver`` keeps that solver's own defaults."""
+    if dim is None:
+        return {}
+    overrides = {"sponge": {"dim": dim}}
+    if dim == 3:
+        for section, values in preset_3d().items():
+            if section == "solver" and "linear_solver" in given.get(section, {}):
+                continue
+            unset = {k: v for k, v in values.items() if k not in given.get(section, {})}
+            if unset:
+                overrides.setdefault(section, {}).update(unset)
+    return overrides
+
+
+def load_sneeze_config(path, overrides: dict | None = None, dim: int | None = None) -> SneezeConfig:
+    """A partial TOML file completed from the defaults; ``dim`` (``--dim``): the dimension, and
+    in 3D the 3D preset where the file sets nothing (:func:`sneeze_overrides`); ``overrides`` as
+    ``{section: {key: value}}``, applied last."""
+    from .config import config_from_dict, load_toml
+
+    data = load_toml(path)
+    cfg = config_from_dict(data, SneezeConfig)
+    by_dim = sneeze_overrides(dim, data)
+    cfg = cfg.replace(**by_dim) if by_dim else cfg
     cfg = cfg.replace(**overrides) if overrides else cfg
     check_mesh_file(cfg)
     return cfg

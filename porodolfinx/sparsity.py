@@ -41,7 +41,7 @@ CELL_INTEGRAL, EXTERIOR_FACET_INTEGRAL, INTERIOR_FACET_INTEGRAL = 0, 1, 2  # ufc
 def component_of_dof(W, collapsed, comm) -> np.ndarray:
     """The component of every global dof of the mixed space ``W`` (numbered field by field,
     a vector field's components in order), on every rank. ``collapsed``: W's collapsed
-    sub-spaces with their dof maps, as ``W.sub(i).collapse()`` returns them."""
+    sub-spaces with their dof maps in W's order, as ``W.sub(i).collapse()`` returns them."""
     if W.dofmap.index_map_bs != 1:
         raise ValueError(f"a mixed space has dof blocks of size 1, not {W.dofmap.index_map_bs}")
     owned_size = W.dofmap.index_map.size_local

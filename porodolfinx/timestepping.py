@@ -24,12 +24,12 @@ from petsc4py import PETSc
 from .config import Config, require_multiple_of_dt
 from .diagnostics import StepIntegrals
 from .forms import Fields, PorousModel, measure
+from .layout import LAYOUT
 from .preconditioner import BlockPreconditioner, InnerSolveError, block_options, reason_name
 from .parallel import root_print
 from .schemes import time_scheme
 from .sparsity import CutPattern, component_of_dof, constraint_closure, coupled_components, release_freed_memory
 
-FIELD_NAMES = ("xi", "phi", "u_f", "u_s", "lam")
 START_STAGE = 2.0 - 2.0 ** 0.5  # gamma of the TR-BDF2 step that starts a multistep scheme
 MULTISTEP_MAX_GROWTH = 2.0  # dt / dt_prev of adaptive multistep steps (BDF2 is zero-stable below 2.414)
 PRECONDITIONER_REFRESH_GROWTH = 2.0  # a kept block preconditioner is rebuilt beyond this many times its fresh count
@@ -128,16 +128,12 @@ class TimeStepper:
         self.msh = msh
         self.comm = msh.comm
         self.boundary = boundary
-        k = cfg.fem.degree
-        cell = msh.ufl_cell()
-        label = ufl.VectorElement("Lagrange", cell, k)
-        velocity = ufl.VectorElement("Lagrange", cell, k)
         # mu: Taylor-Hood with the velocities; p of the compressible model is only projected
-        # (no inf-sup condition), so it takes the labels' degree
+        # (no inf-sup condition), so it takes the labels' degree (porodolfinx.layout)
         doubly = cfg.model.kind == "doubly_incompressible"
-        multiplier = ufl.FiniteElement("Lagrange", cell, k - 1 if doubly else k)
-        self.W = fem.FunctionSpace(msh, ufl.MixedElement([label, label, velocity, velocity, multiplier]))
-        self.collapsed = [self.W.sub(i).collapse() for i in range(len(FIELD_NAMES))]
+        self.W = fem.FunctionSpace(msh, LAYOUT.element(msh.ufl_cell(), cfg.fem.degree, doubly))
+        # field name -> (collapsed space, its dofs in W)
+        self.collapsed = {name: LAYOUT.sub(self.W, name).collapse() for name in LAYOUT.names}
 
         bcs_on_W = self._dirichlet(self.W, pin_point, doubly)
         self.mpc = dolfinx_mpc.MultiPointConstraint(self.W)
@@ -164,7 +160,7 @@ class TimeStepper:
                                  forces=forces)
         residual = self.model.residual(self.w, self.w_old, self.scheme, self.w_prev)
         if forcing is not None:
-            residual -= forcing.residual(self.model, ufl.TestFunctions(V))
+            residual -= forcing.residual(self.model, Fields.of(ufl.TestFunction(V)))
         self.F = fem.form(residual)
         self.jacobian = ufl.derivative(residual, self.w, ufl.TrialFunction(V))  # UFL, for the block preconditioner
         self.J = fem.form(self.jacobian)
@@ -173,7 +169,7 @@ class TimeStepper:
 
         # the Jacobian on the component blocks its form couples (porodolfinx.sparsity: 47 % of
         # the full pattern on the periodic 3D box)
-        self.component = component_of_dof(self.W, self.collapsed, self.comm)
+        self.component = component_of_dof(self.W, list(self.collapsed.values()), self.comm)
         self._matrix_entries = {}  # PETSc handle -> global nonzeros after the last assembly
         self.pattern_growth = 0  # entries allocated outside the cut patterns (none expected)
         pattern = CutPattern(self.J, self.mpc)
@@ -243,11 +239,12 @@ class TimeStepper:
             def at_pin(x):
                 return np.isclose(np.linalg.norm(x[:msh.geometry.dim].T - pin, axis=1), 0.0)
 
-            Q, _ = self.W.sub(4).collapse()  # collapsing the MPC's space crashes under MPI
-            pin_dofs = fem.locate_dofs_geometrical((self.W.sub(4), Q), at_pin)
+            lam = LAYOUT.multiplier
+            Q, _ = LAYOUT.sub(self.W, lam).collapse()  # collapsing the MPC's space crashes under MPI
+            pin_dofs = fem.locate_dofs_geometrical((LAYOUT.sub(self.W, lam), Q), at_pin)
             if self.comm.allreduce(len(pin_dofs[0]), op=MPI.SUM) == 0:
                 raise ValueError(f"no multiplier dof at the pin point {pin_point}")
-            bcs.append(fem.dirichletbc(fem.Function(Q), pin_dofs, space.sub(4)))
+            bcs.append(fem.dirichletbc(fem.Function(Q), pin_dofs, LAYOUT.sub(space, lam)))
         if self.boundary is not None:
             from .boundary import dirichlet_conditions
 
@@ -260,10 +257,8 @@ class TimeStepper:
 
     def _scalar_subspaces(self):
         """Every scalar component space (mpc 0.5 cannot tabulate blocked sub-spaces of a mixed space)."""
-        for i in range(len(FIELD_NAMES)):
-            sub = self.W.sub(i)
-            n = sub.num_sub_spaces
-            yield from (sub.sub(c) for c in range(n)) if n else (sub,)
+        for _name, _component, sub in LAYOUT.scalar_subspaces(self.W):
+            yield sub
 
     # -- diagnostics -------------------------------------------------------------------
     def _compile_diagnostics(self):
@@ -323,20 +318,20 @@ class TimeStepper:
         for i in range(1, len(M_f)):  # further components: M_s_1, M_f_1, M_1 (y), ...
             out[f"M_s_{i}"], out[f"M_f_{i}"], out[f"M_{i}"] = M_s[i], M_f[i], M_s[i] + M_f[i]
         if self.cfg.model.kind == "doubly_incompressible":
-            D = (1 - self.cfg.model.g0) * self.owned_values(0) + self.cfg.model.g0 * self.owned_values(1)
+            D = (1 - self.cfg.model.g0) * self.owned_values("xi") + self.cfg.model.g0 * self.owned_values("phi")
             lo = self.comm.allreduce(D.min() if D.size else np.inf, op=MPI.MIN)
             hi = self.comm.allreduce(D.max() if D.size else -np.inf, op=MPI.MAX)
             out.update(D_min=lo, D_max=hi, D_spread=hi - lo)
         return out
 
     def owned_dofs(self, fields) -> np.ndarray:
-        """Local indices (in the mixed space, sorted) of the owned dofs of ``fields``."""
+        """Local indices (in the mixed space, sorted) of the owned dofs of ``fields`` (names)."""
         owned = self.W.dofmap.index_map.size_local * self.W.dofmap.index_map_bs
         dofs = np.concatenate([np.asarray(self.collapsed[i][1]) for i in fields])
         return np.sort(dofs[dofs < owned])
 
-    def owned_values(self, field: int, component: int = 0) -> np.ndarray:
-        """Owned dof values of one component of one field (no ghosts)."""
+    def owned_values(self, field: str, component: int = 0) -> np.ndarray:
+        """Owned dof values of one component of the field named ``field`` (no ghosts)."""
         _, dofs = self.collapsed[field]
         bs = self.W.dofmap.index_map_bs
         owned = self.W.dofmap.index_map.size_local * bs
@@ -345,8 +340,8 @@ class TimeStepper:
         dofs = dofs.reshape(-1, dim)[:, component] if dim > 1 else dofs
         return self.w.x.array[dofs[dofs < owned]]
 
-    def gathered(self, field: int) -> np.ndarray:
-        """All dof values of one field on every rank, components one after the other, each
+    def gathered(self, field: str) -> np.ndarray:
+        """All dof values of the field named ``field`` on every rank, components one after the other, each
         sorted by dof coordinates: comparable between runs whatever the partition."""
         space = self.collapsed[field][0]
         owned = space.dofmap.index_map.size_local
@@ -374,8 +369,9 @@ class TimeStepper:
         return tuple(self.integral(f) for f in self.step_rate_forms)
 
     # -- state ---------------------------------------------------------------------
-    def set_initial(self, field: int, values) -> None:
-        self.w.sub(field).interpolate(values)
+    def set_initial(self, field: str, values) -> None:
+        """Interpolate ``values`` (a callable of the points) into the field named ``field``."""
+        self.w.sub(LAYOUT.index(field)).interpolate(values)
         self.impose_constraints()
 
     def impose_constraints(self) -> None:
@@ -407,7 +403,7 @@ class TimeStepper:
         left out: it is algebraic and, with the midpoint rule, lives at the step midpoint, so
         one step and two half steps place it at different times."""
         if not hasattr(self, "_differential_dofs"):
-            self._differential_dofs = self.owned_dofs(range(4))
+            self._differential_dofs = self.owned_dofs(LAYOUT.differential)
         local = array[self._differential_dofs]
         return math.sqrt(self.comm.allreduce(float(np.dot(local, local)), op=MPI.SUM))
 

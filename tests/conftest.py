@@ -5,8 +5,6 @@ from pathlib import Path
 import pytest
 from mpi4py import MPI
 
-REPO = Path(__file__).resolve().parents[1]
-
 
 @pytest.fixture
 def comm():

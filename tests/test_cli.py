@@ -10,7 +10,7 @@ from porodolfinx.cli import main
 from porodolfinx.config import Config, ConfigError, load_config
 from porodolfinx.io import read_timeseries
 
-from helpers import clean_env, write_shared
+from helpers import assert_refused, clean_env, write_shared
 
 SMALL_RUN = """
 [model]
@@ -69,14 +69,8 @@ def test_bad_config_is_refused_with_a_clear_message(name, shared_tmp_path, comm,
     for word in words:
         assert word in str(err.value)
     outdir = shared_tmp_path / "out"
-    assert main(["reduced1d", str(path), "--output", str(outdir), "--quiet"]) == 2
-    assert main(["validate", str(path)]) == 2
-    captured = capsys.readouterr()
-    if comm.rank == 0:
-        lines = captured.err.strip().splitlines()
-        assert len(lines) == 2 and all(line.startswith("porodolfinx: error: ") for line in lines)
-        assert words[0] in lines[0]
-    assert not outdir.exists()  # nothing written
+    assert_refused([["reduced1d", path, "--output", outdir, "--quiet"], ["validate", path]], words, comm, capsys,
+                   outdir)
 
 
 def test_missing_config_file(capsys, comm):
@@ -131,8 +125,7 @@ def test_sneeze_3d_defaults_to_the_block_solver_unless_a_solver_is_named():
     the defaults of its solver, and its other [solver] keys stay its own. Bug it catches:
     the 3D solver defaults forced onto a run that chose MUMPS (exact Newton with LU); the 3D
     geometry defaults replacing the dimension or a file's own [sponge] keys."""
-    from porodolfinx.cli import sneeze_overrides
-    from porodolfinx.sneeze_config import SneezeConfig
+    from porodolfinx.sneeze_config import SneezeConfig, sneeze_overrides
 
     chosen = SneezeConfig().replace(**sneeze_overrides(3, {}))
     assert (chosen.sponge.dim, chosen.solver.linear_solver) == (3, "block")
@@ -145,3 +138,65 @@ def test_sneeze_3d_defaults_to_the_block_solver_unless_a_solver_is_named():
     whole = SneezeConfig().replace(**sneeze_overrides(3, {"sponge": {"mirror": False}}))
     assert whole.sponge.dim == 3 and not whole.sponge.mirror  # a file's own geometry key wins
     assert sneeze_overrides(2, {}) == {"sponge": {"dim": 2}} and sneeze_overrides(None, {}) == {}
+
+
+@pytest.mark.fast
+def test_validate_checks_the_file_for_the_subcommand_it_names(shared_tmp_path, comm, capsys):
+    """``validate --for sneeze`` checks a sneeze file as ``sneeze`` would (naming the bad value);
+    without it the file is checked as a ``run`` file, and a sneeze section then says which
+    subcommand it belongs to. Bug it catches: validate guessing the kind from the file's tables
+    (a sneeze file holding only ``[pump]`` was checked as a run file and refused for its section)."""
+    path = shared_tmp_path / "pump.toml"
+    write_shared(comm, path, "[pump]\nspeed = -5.0\n")
+    assert_refused([["validate", path, "--for", "sneeze"], ["sneeze", path, "--output", shared_tmp_path / "o"]],
+                   ["[pump] speed", "-5.0", "> 0"], comm, capsys, shared_tmp_path / "o")
+    lines = assert_refused([["validate", path]], ["[pump]: unknown section", "--for sneeze"], comm, capsys)
+    if comm.rank == 0:
+        assert len(lines) == 1
+    good = shared_tmp_path / "good.toml"
+    write_shared(comm, good, "[pump]\nspeed = 5.0\n")
+    assert main(["validate", str(good), "--for", "sneeze"]) == 0
+    if comm.rank == 0:
+        assert "valid sneeze configuration (2D" in capsys.readouterr().out
+
+
+@pytest.mark.fast
+@pytest.mark.parametrize("argv", [["run"], ["reduced1d"], ["sneeze"], ["sneeze", "--dim", "3"],
+                                  ["validate", "--for", "sneeze", "--dim", "3"]])
+def test_print_config_prints_the_resolved_configuration_and_runs_nothing(argv, shared_tmp_path, comm, capsys):
+    """``--print-config`` prints every key of the configuration the subcommand would run (TOML that
+    loads back to the same configuration) and exits 0 without writing anything. With ``--dim 3``
+    the printed configuration is the 3D preset's (a quarter model, the block solver). Bug it
+    catches: the preset or a default missing from the printed file (it would not reload equal)."""
+    from porodolfinx.config import Config
+    from porodolfinx.sneeze_config import SneezeConfig, load_sneeze_config
+
+    out = shared_tmp_path / "out"
+    extra = [] if argv[0] == "validate" else ["--output", str(out)]
+    assert main(argv[:1] + [*argv[1:], "--print-config"] + extra) == 0
+    text = capsys.readouterr().out
+    assert not out.exists()
+    printed = shared_tmp_path / "printed.toml"
+    write_shared(comm, printed, comm.bcast(text, root=0))
+    if "sneeze" in argv:
+        dim = 3 if "3" in argv else None
+        cfg = load_sneeze_config(printed)
+        assert cfg == load_sneeze_config(None, dim=dim) and (cfg != SneezeConfig()) == (dim == 3)
+        assert (cfg.sponge.dim, cfg.sponge.mirror, cfg.solver.linear_solver) == (
+            (3, True, "block") if dim == 3 else (2, False, "mumps"))
+    else:
+        assert load_config(printed) == Config()
+
+
+@pytest.mark.fast
+def test_the_3d_preset_is_validated_like_a_user_file(monkeypatch, tmp_path):
+    """The 3D defaults are a TOML file checked as any sneeze file: a bad value in it is refused with
+    the preset's path, the key and the value. Bug it catches: presets applied unvalidated."""
+    import porodolfinx.sneeze_config as sneeze_config
+
+    assert sneeze_config.preset_3d()["solver"]["linear_solver"] == "block"
+    broken = tmp_path / "sneeze_3d.toml"
+    broken.write_text(sneeze_config.PRESET_3D.read_text().replace("dt = 60.0", "dt = -60.0"))
+    monkeypatch.setattr(sneeze_config, "PRESET_3D", broken)
+    with pytest.raises(ConfigError, match=r"sneeze_3d.toml: \[time\] dt = -60.0: must be > 0"):
+        sneeze_config.preset_3d()

@@ -13,8 +13,9 @@ import pytest
 from porodolfinx import analytical
 from porodolfinx.cli import main
 from porodolfinx.config import Config, ConfigError, load_config
+from porodolfinx.layout import LAYOUT
 
-from helpers import write_shared
+from helpers import assert_refused, write_shared
 
 COLUMN = '[domain]\nperiodic = false\n'
 COLUMN_2D = '[domain]\nperiodic = false\ndim = 2\ncells = 4\n'
@@ -53,12 +54,7 @@ def test_bad_column_input_is_refused(name, shared_tmp_path, comm, capsys):
     for word in words:
         assert word in str(err.value), str(err.value)
     outdir = shared_tmp_path / "out"
-    assert main(["run", str(path), "--output", str(outdir), "--quiet"]) == 2
-    captured = capsys.readouterr()
-    if comm.rank == 0:
-        lines = captured.err.strip().splitlines()
-        assert len(lines) == 1 and lines[0].startswith("porodolfinx: error: ") and words[0] in lines[0]
-    assert not outdir.exists()
+    assert_refused([["run", path, "--output", outdir, "--quiet"]], words, comm, capsys, outdir)
 
 
 def test_reduced_solver_refuses_the_column(shared_tmp_path, comm, capsys):
@@ -108,8 +104,8 @@ def test_plate_moves_rigidly_and_carries_the_force(comm):
     from dolfinx import fem
 
     values = []
-    for field in (2, 3):
-        sub = W.sub(field).sub(1)
+    for field in ("u_f", "u_s"):
+        sub = LAYOUT.sub(W, field, 1)
         space, _ = sub.collapse()
         dofs = fem.locate_dofs_topological((sub, space), 1, facets)[0]
         values.append(stepper.w.x.array[dofs])

@@ -8,7 +8,7 @@ import sys
 
 import pytest
 
-from conftest import REPO
+from helpers import REPO
 
 DEMOS = sorted((REPO / "demos").glob("*.py"))
 

@@ -11,7 +11,7 @@ import pytest
 from porodolfinx.checkpoint import LAYOUT
 from porodolfinx.cli import main
 
-from helpers import write_shared
+from helpers import assert_refused, write_shared
 
 RUN = """
 [model]
@@ -35,13 +35,7 @@ def _contents(directory) -> dict:
 
 def _refused(argv, words, comm, capsys):
     """``argv`` exits 2 with one error line on rank 0 holding every one of ``words``."""
-    assert main(argv) == 2
-    err = capsys.readouterr().err
-    if comm.rank == 0:
-        lines = err.strip().splitlines()
-        assert len(lines) == 1 and lines[0].startswith("porodolfinx: error: "), lines
-        for word in words:
-            assert word in lines[0], (word, lines[0])
+    assert_refused([argv], words, comm, capsys)
 
 
 @pytest.fixture

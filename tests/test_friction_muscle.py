@@ -10,7 +10,7 @@ from porodolfinx.friction import ConstantFriction, FrictionError, KozenyCarmanFr
 from porodolfinx.kinematics import LabelKinematics
 from porodolfinx.muscle import fibre_stress
 
-from test_potentials import integrate
+from helpers import integrate
 
 
 def test_kozeny_carman_is_mu_g2_over_permeability_and_vanishes_in_free_water():

@@ -96,12 +96,12 @@ def test_mirror_model_is_the_part_of_the_whole(dim, comm):
 
 
 def test_3d_default_mesh_resolves_the_wall(comm):
-    """The mesh of ``sneeze --dim 3`` (porodolfinx.cli.DEFAULT_3D, size factor 1) has at least
+    """The mesh of ``sneeze --dim 3`` (porodolfinx/presets/sneeze_3d.toml, size factor 1) has at least
     3 cells across the 0.5 mm wall (measured 3.3; the 2D default 5.3), in a quarter of the bath.
     Bug it catches: 3D defaults that leave the wall one or two cells thick (size factor 6: 1.2)."""
-    from porodolfinx.cli import DEFAULT_3D
+    from porodolfinx.sneeze_config import preset_3d
 
-    geo = SpongeGeometry(dim=3, **DEFAULT_3D["sponge"])
+    geo = SpongeGeometry(dim=3, **preset_3d()["sponge"])
     assert geo.mirror
     sponge = build_sponge_mesh(geo, comm)
     assert cells_across_wall(sponge) >= 3.0

@@ -14,26 +14,11 @@ from mpi4py import MPI
 from porodolfinx.cli import main
 from porodolfinx.config import Config
 from porodolfinx.interval import solve_interval
-from porodolfinx.reduced1d import solve_reduced
 
-from helpers import clean_env, observed_orders, write_shared
+from helpers import MODELS, WAVES, clean_env, observed_orders, pulse_config, write_shared, xi_error
+from helpers import reduced_reference as reference
 
-MODELS = ["compressible_matrix", "doubly_incompressible"]
-WAVES = {"compressible_matrix": dict(kind="travelling", S0=0.05, U=0.5),
-         "doubly_incompressible": dict(kind="travelling", S0=0.1, U=1.0)}
-PULSE = Config().replace(time=dict(t_end=2.0), output=dict(interval=0.4))
-
-
-def reference(cfg, cells=512):
-    return solve_reduced(cfg.replace(domain=dict(cells=cells), reduced=dict(rtol=1e-11, atol=1e-13)), progress=False)
-
-
-def xi_error(sol, ref, comm):
-    """Relative L2 error over all outputs (rank 0 holds the profiles; the result is broadcast)."""
-    if comm.rank == 0:
-        stride = ref.xi.shape[1] // sol.xi.shape[1]
-        value = np.linalg.norm(sol.xi - ref.xi[:, ::stride]) / np.linalg.norm(ref.xi[:, ::stride])
-    return comm.bcast(value if comm.rank == 0 else None, root=0)
+PULSE = pulse_config()
 
 
 @pytest.mark.parametrize("model", MODELS)

@@ -2,19 +2,15 @@
 
 import numpy as np
 import pytest
-import ufl
 from dolfinx import fem, mesh
 from mpi4py import MPI
 
 from porodolfinx.kinematics import LabelKinematics, porosity_from_fluid_label, solid_fraction
 from porodolfinx.potentials import PaperPotential, PotentialError, stress_and_pressure
 
+from helpers import integrate
+
 ALPHA, BETA, SHEAR, G0 = 1.3, 0.7, 0.4, 0.35
-
-
-def integrate(expr, msh):
-    value = fem.assemble_scalar(fem.form(expr * ufl.dx(domain=msh, metadata={"quadrature_degree": 8})))
-    return msh.comm.allreduce(value, op=MPI.SUM)
 
 
 def test_1d_reduces_to_the_papers_stress_and_corrected_pressure():

@@ -14,6 +14,7 @@ from petsc4py import PETSc
 
 from porodolfinx.config import Config, config_from_dict
 from porodolfinx.interval import interval_stepper
+from porodolfinx.layout import LAYOUT
 from porodolfinx.manufactured import ManufacturedSolution, difference_norms, run_manufactured
 from porodolfinx.timestepping import SolverError
 
@@ -55,7 +56,7 @@ def advance(cfg, steps: int = 2):
 
 def state_difference(a, b) -> tuple[float, float]:
     """(max |b|, max |a - b|) over every dof of both steppers (the partitions may differ)."""
-    pairs = [(a.gathered(i), b.gathered(i)) for i in range(5)]
+    pairs = [(a.gathered(name), b.gathered(name)) for name in LAYOUT.names]
     return max(np.abs(y).max() for _, y in pairs), max(np.abs(x - y).max() for x, y in pairs)
 
 
@@ -318,7 +319,7 @@ def test_krylov_solve_that_can_end_newton_goes_below_its_atol():
 
     cfg = box_config("doubly_incompressible", 2, 8, "block")
     stepper = advance(cfg, steps=1)
-    space, mu_dofs = stepper.collapsed[4]
+    space, mu_dofs = stepper.collapsed["lam"]
     x, y = space.tabulate_dof_coordinates()[:, :2].T
     length = cfg.domain.L
     # periodic in x on [-L, L): the images of a node get the same value
@@ -455,7 +456,9 @@ def test_friction_transform_keeps_krylov_counts_with_the_ostia_closed(tmp_path_f
     steps with the ostia closed, serial (asserted: at most 95). Bug it catches: beta = 0 (the
     per-component AMG's coarse u_s moving against a fixed u_f meets the closed dermis' friction):
     then 129."""
-    from test_sneeze import COARSE
+    from helpers import coarse_sneeze
+
+    COARSE = coarse_sneeze()
     from porodolfinx.sneeze import run_sneeze
 
     cfg = COARSE.replace(pump=dict(enabled=True), time=dict(t_end=240.0),

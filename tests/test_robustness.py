@@ -12,12 +12,11 @@ import numpy as np
 import pytest
 
 from porodolfinx.checkpoint import CheckpointError
-from porodolfinx.cli import main
 from porodolfinx.config import Config
 from porodolfinx.interval import interval_stepper, solve_interval
 from porodolfinx.timestepping import SolverError, StateError, TimeStepper
 
-from helpers import clean_env, write_shared
+from helpers import assert_refused, clean_env, write_shared
 
 NO_MARKERS_MSH = """$MeshFormat
 4.1 0 8
@@ -89,15 +88,8 @@ def _check_refused(argv_for, text, words, shared_tmp_path, comm, capsys):
     write_shared(comm, msh, NO_MARKERS_MSH)
     write_shared(comm, path, text.replace("{msh}", str(msh)))
     outdir = shared_tmp_path / "out"
-    assert main(argv_for(path, outdir)) == 2
-    assert main(["validate", str(path)] + (["--sneeze"] if argv_for(path, outdir)[0] == "sneeze" else [])) == 2
-    captured = capsys.readouterr()
-    if comm.rank == 0:
-        lines = captured.err.strip().splitlines()
-        assert len(lines) == 2 and all(line.startswith("porodolfinx: error: ") for line in lines), lines
-        for word in words:
-            assert word in lines[0], (word, lines[0])
-    assert not outdir.exists()  # nothing written
+    command = argv_for(path, outdir)
+    assert_refused([command, ["validate", path, "--for", command[0]]], words, comm, capsys, outdir)
 
 
 @pytest.mark.parametrize("name", BAD_SNEEZE)
@@ -127,12 +119,12 @@ def test_guard_names_the_violation_and_where(comm):
     stepper = interval_stepper(cfg, comm)
     stepper.check_state()  # the rest state is fine
     bump = lambda x, c: np.exp(-((x - c) / 1.0) ** 2)  # noqa: E731
-    stepper.set_initial(0, lambda x: np.vstack([-2.0 * (x[0] - 2.0) * bump(x[0], 2.0)]))  # X_x = -1 at x = 2
+    stepper.set_initial("xi", lambda x: np.vstack([-2.0 * (x[0] - 2.0) * bump(x[0], 2.0)]))  # X_x = -1 at x = 2
     with pytest.raises(StateError, match=r"J > 0 \(det grad X > 0\) violated: value -") as err:
         stepper.check_state()
     assert abs(_location(str(err.value)) - 2.0) <= h
-    stepper.set_initial(0, lambda x: np.zeros((1, x.shape[1])))
-    stepper.set_initial(1, lambda x: np.vstack([1.5 * (x[0] + 3.0) * bump(x[0], -3.0)]))  # Y_x = 2.5: g = 1.25
+    stepper.set_initial("xi", lambda x: np.zeros((1, x.shape[1])))
+    stepper.set_initial("phi", lambda x: np.vstack([1.5 * (x[0] + 3.0) * bump(x[0], -3.0)]))  # Y_x = 2.5: g = 1.25
     with pytest.raises(StateError, match=r"0 < g < 1 violated: value 1.2") as err:
         stepper.check_state()
     assert abs(_location(str(err.value)) + 3.0) <= h

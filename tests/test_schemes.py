@@ -16,7 +16,11 @@ from porodolfinx.config import Config, ConfigError, config_from_dict
 from porodolfinx.interval import solve_interval
 from porodolfinx.manufactured import ManufacturedSolution, difference_norms, run_manufactured
 from porodolfinx.verification import terzaghi_config
-from test_interval import PULSE, WAVES, reference, xi_error
+
+from helpers import WAVES, pulse_config, xi_error
+from helpers import reduced_reference as reference
+
+PULSE = pulse_config()
 
 COMM = MPI.COMM_WORLD
 BDF2 = {"scheme": "bdf2"}

@@ -8,20 +8,12 @@ import pytest
 from porodolfinx.sneeze import run_sneeze
 from porodolfinx.sneeze_config import SneezeConfig
 from porodolfinx.sneeze_diagnostics import volume_check
-from porodolfinx.sneeze_protocol import SneezeSchedule
 from porodolfinx.sneeze_summary import cycle_outcomes, resting_flow
-from conftest import REPO
+from helpers import ONE_CYCLE, coarse_sneeze
+from helpers import SNEEZE_PINNED as PINNED
+from helpers import SNEEZE_REFERENCE as REFERENCE
 
-# one cycle, its phases shortened (the wall's front at 8 um/s crosses the 2.1 mm tract in 265 s)
-ONE_CYCLE = dict(cycles=1, rest_s=40.0, osculum_contraction_s=40.0, inflation_s=100.0, canal_contraction_s=320.0,
-                 recovery_s=160.0, wall_wave_speed=8.0)
-# the tight tissue (k = 1e-12 m^2: the pump holds 4 Pa against the closed osculum; the default
-# 1.5e-12 inflates this coarse sponge by 0.5 % only, and 1e-12 on the default mesh does not get
-# through the osculum's reopening)
-COARSE = SneezeConfig().replace(mesh=dict(size_factor=3.0), time=dict(dt=20.0), output=dict(interval=20.0),
-                                protocol=ONE_CYCLE, pump=dict(enabled=False), material=dict(permeability=1e-12))
-REFERENCE = REPO / "tests" / "data" / "sneeze_coarse.npz"  # regenerate: /usr/bin/python3 tests/data/regenerate.py
-PINNED = ("expelled_volume", "sponge_volume", "tissue_volume", "E", "water_left_tissue", "dermal_outflow")
+COARSE = coarse_sneeze()
 
 
 def run(cfg, tmp_path_factory, name: str, **kwargs):
@@ -125,9 +117,9 @@ def test_the_plug_stays_in_the_osculum(tmp_path_factory):
     result = run(cfg, tmp_path_factory, "plug")
     assert result.completed, result.message
     st, geo = result.stepper, cfg.sponge
-    space = st.collapsed[0][0]
+    space = st.collapsed["xi"][0]
     x = space.tabulate_dof_coordinates()[: space.dofmap.index_map.size_local]
-    vertical = st.owned_values(0, geo.dim - 1)  # of the labels' displacement X - x: < 0 where solid rose
+    vertical = st.owned_values("xi", geo.dim - 1)  # of the labels' displacement X - x: < 0 where solid rose
     opening = ((np.abs(x[:, : geo.dim - 1]) < geo.atrium_half_width).all(axis=1)
                & (np.abs(x[:, geo.dim - 1] - geo.body_height) < geo.lip_depth))
     risen = st.comm.allreduce(float(-vertical[opening].min(initial=0.0)), op=MPI.MAX)
@@ -234,7 +226,7 @@ def test_quarter_3d_sponge_takes_a_step(tmp_path_factory):
     ring's stress F a0 (x) F a0 / |F a0|^2 without its floor, 0/0 on the ring's axis, which the
     quarter mesh's cells touch (the first residual was NaN); 3D defaults without the pump (the
     two runs then agree)."""
-    from porodolfinx.cli import sneeze_overrides
+    from porodolfinx.sneeze_config import sneeze_overrides
 
     cfg = SneezeConfig().replace(**sneeze_overrides(3, {})).replace(mesh=dict(size_factor=6.0), time=dict(t_end=60.0),
                                                                     protocol=dict(rest_s=0.0))

@@ -110,7 +110,7 @@ def simulate(kind: str, polarisation: str, d: int, comm, periods: float = 1.25, 
         e = n_hat
     else:  # in the x-y plane in 2D, along z in 3D
         e = np.array([-n_hat[1], n_hat[0]]) if d == 2 else np.array([0.0, 0.0, 1.0])
-    stepper.set_initial(0, lambda x: AMPLITUDE * np.outer(e, np.cos(kvec @ x[:d])))
+    stepper.set_initial("xi", lambda x: AMPLITUDE * np.outer(e, np.cos(kvec @ x[:d])))
     x = ufl.SpatialCoordinate(msh)
     mode = ufl.cos(sum(kvec[i] * x[i] for i in range(d)))
     projection = fem.form(ufl.dot(Fields.of(stepper.w).xi, ufl.as_vector(e.tolist())) * mode * stepper.model.dx)

@@ -60,10 +60,11 @@ def sneeze_reference() -> None:
 
     from porodolfinx.sneeze import run_sneeze
     sys.path.insert(0, str(HERE.parent))
-    from test_sneeze import COARSE, PINNED
+    from helpers import SNEEZE_PINNED as PINNED
+    from helpers import coarse_sneeze
 
     with tempfile.TemporaryDirectory() as tmp:
-        series = run_sneeze(COARSE, tmp, progress=False, plots=False).series
+        series = run_sneeze(coarse_sneeze(), tmp, progress=False, plots=False).series
     np.savez(HERE / "sneeze_coarse.npz", t=series["t"], **{key: series[key] for key in PINNED})
     print("wrote sneeze_coarse.npz")
 
