@@ -21,7 +21,7 @@ REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))  # the package from this checkout, also for /usr/bin/python3
 
 from porodolfinx.config import Config  # noqa: E402
-from porodolfinx.interval import solve_interval  # noqa: E402
+from porodolfinx.run import solve_interval  # noqa: E402
 from porodolfinx.io import write_text  # noqa: E402
 from porodolfinx.reduced1d import solve_reduced  # noqa: E402
 

@@ -24,7 +24,7 @@ REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))  # the package from this checkout, also for /usr/bin/python3
 
 from porodolfinx import verification as v  # noqa: E402
-from porodolfinx.interval import solve_interval  # noqa: E402
+from porodolfinx.run import solve_interval  # noqa: E402
 
 RESULTS = Path(__file__).parent / "results"
 

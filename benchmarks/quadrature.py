@@ -70,7 +70,7 @@ def mms(kind: str, dim: int, levels: list[int], degree: int, amplitude: float) -
 def pulse(kind: str, degree: int) -> dict:
     from test_interval import PULSE, reference, xi_error
 
-    from porodolfinx.interval import solve_interval
+    from porodolfinx.run import solve_interval
 
     base = PULSE.replace(model=dict(kind=kind), domain=dict(cells=128), time=dict(dt=0.00625))
     sol = solve_interval(base.replace(fem=dict(quadrature_degree=degree)), COMM, progress=False)

@@ -37,7 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
-from porodolfinx.interval import solve_interval
+from porodolfinx.run import solve_interval
 from porodolfinx.parallel import root_print, world
 from porodolfinx.verification import MODELS, bottom_strain, wave_config, wave_errors, wave_reference
 

@@ -40,7 +40,7 @@ from pathlib import Path
 import numpy as np
 
 from porodolfinx.analytical import SteadyFlow
-from porodolfinx.interval import solve_interval
+from porodolfinx.run import solve_interval
 from porodolfinx.parallel import root_print, world
 from porodolfinx.verification import LARGE_DROP, MODELS, flow_config, flow_errors
 

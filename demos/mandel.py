@@ -42,7 +42,7 @@ from pathlib import Path
 
 import numpy as np
 
-from porodolfinx.interval import solve_interval
+from porodolfinx.run import solve_interval
 from porodolfinx.parallel import root_print, world
 from porodolfinx.verification import MODELS, mandel_config, mandel_errors, mandel_reference, pressure_times
 

@@ -46,7 +46,7 @@ import numpy as np
 
 from porodolfinx import plotting
 from porodolfinx.config import Config
-from porodolfinx.interval import solve_interval
+from porodolfinx.run import solve_interval
 from porodolfinx.output1d import write_1d_results
 from porodolfinx.parallel import root_print, world
 from porodolfinx.reduced1d import solve_reduced

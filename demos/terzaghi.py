@@ -45,7 +45,7 @@ from pathlib import Path
 
 import numpy as np
 
-from porodolfinx.interval import solve_interval
+from porodolfinx.run import solve_interval
 from porodolfinx.parallel import root_print, world
 from porodolfinx.verification import MODELS, pressure_times, terzaghi_config, terzaghi_errors, terzaghi_reference
 

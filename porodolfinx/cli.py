@@ -131,7 +131,7 @@ def _cmd_run(args) -> int:
     cfg = _resolved(args, "run")  # refuses a dt that does not divide t_end / the output interval before any mesh
     if args.print_config:
         return EXIT_OK
-    from .interval import solve_interval
+    from .run import solve_interval
     from .parallel import root_print, world
 
     from .checkpoint import StopRequest

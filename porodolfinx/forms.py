@@ -27,6 +27,7 @@ Boundaries: integrating the constraint by parts leaves flux . n = 0 as the natur
 condition wherever q is free; an open boundary (mu = 0, a Dirichlet condition that also
 removes q there) lets the mixture through, and there the momentum the fluid carries out,
 int rho_f g (u_f . n) u_f . v_f ds, is added (the convective term is integrated by parts).
+These and every other boundary term come from the conditions of :mod:`porodolfinx.boundary`.
 """
 
 from __future__ import annotations
@@ -119,15 +120,14 @@ class PorousModel:
 
     ``material`` (default: uniform, from ``[model]``) gives the reference fields as
     functions of the label; ``muscle`` (default: the ``[muscle]`` protocol) has
-    ``update(t)`` and ``stress(X, solid)``; ``outflow`` is the ``ds`` measure of the open
-    boundary, if any; ``faces`` (:class:`porodolfinx.faces.ColumnFaces`) adds the boundary terms of
-    loads, drained faces and a plate; ``forces`` are active body forces outside the potential
+    ``update(t)`` and ``stress(X, solid)``; ``boundary`` (:class:`porodolfinx.boundary.Boundary`)
+    adds the boundary terms of open, drained and loaded faces and a plate; ``forces`` are active body forces outside the potential
     (a pump, a ring's hoop pull), each with ``densities(model, f)`` -> (on the fluid, on the
     solid), UFL vectors per current volume, external forces of the Lagrange-d'Alembert principle;
     one with ``energy_density(model, f)`` as well derives from that energy, which E then holds.
     """
 
-    def __init__(self, cfg: Config, msh, dt, material=None, muscle=None, outflow=None, faces=None, forces=()):
+    def __init__(self, cfg: Config, msh, dt, material=None, muscle=None, boundary=None, forces=()):
         m = cfg.model
         self.cfg = cfg
         self.msh = msh
@@ -139,8 +139,7 @@ class PorousModel:
         if self.doubly:
             require_pressure_free(self.potential, m.potential)
         self.muscle = muscle or LabelMuscle(cfg.muscle, cfg.domain, msh)
-        self.outflow = outflow
-        self.faces = faces
+        self.boundary = boundary
         self.forces = tuple(forces)
         self.dim = msh.geometry.dim
         self.dt = dt
@@ -250,13 +249,10 @@ class PorousModel:
             g_end = self.porosity(end)
             flux = g_end * end.u_f + (1 - g_end) * end.u_s
             F += (ufl.inner(g * v_f + (1 - g) * v_s, ufl.grad(lam)) + ufl.inner(flux, ufl.grad(q))) * dx
-            if self.outflow is not None:
-                n = ufl.FacetNormal(self.msh)
-                F += self.rho_f * g * ufl.dot(mid.u_f, n) * ufl.inner(mid.u_f, v_f) * self.outflow
         else:
             F += (ufl.inner(g * ufl.grad(lam), v_f - v_s) + (lam - p_potential) * q) * dx
-        if self.faces is not None:
-            boundary_terms = self.faces.residual(self, mid, end, lam, tests)
+        if self.boundary is not None:
+            boundary_terms = self.boundary.residual(self, mid, end, lam, tests)
             if boundary_terms is not None:
                 F += boundary_terms
         return F

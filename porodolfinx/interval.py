@@ -18,7 +18,6 @@ from mpi4py import MPI
 
 from .config import Config
 from .diagnostics import StepIntegral, integral
-from .driver import Driver
 from .exports import AxisProfiles
 from .initial import initial_labels
 from .output1d import Solution1D
@@ -159,25 +158,3 @@ class PeriodicBox(Scenario):
         if "D_min" in series:
             series["D_mean"] = 0.5 * (series["D_min"] + series["D_max"])
         return series
-
-
-def solve_interval(cfg: Config, comm: MPI.Comm = MPI.COMM_WORLD, progress: bool = True, outdir=None,
-                   restart=None, stop=None, stop_after_steps: int | None = None) -> FemSolution1D:
-    """Run :class:`PeriodicBox` for ``cfg`` (:class:`porodolfinx.column.ColumnBox` with
-    ``[domain] periodic = false``); on rank 0 the result holds every output.
-
-    ``outdir``: where config.toml, checkpoints (every ``[output] checkpoint_every`` steps, and
-    with the last good state when the run stops early) and ``timeseries.csv`` (rewritten at every
-    output time) go; ``restart``, ``stop``, ``stop_after_steps``: see :class:`porodolfinx.driver.Driver`.
-    """
-    if cfg.domain.periodic:
-        scenario = PeriodicBox(cfg)
-    else:
-        from .column import ColumnBox
-
-        scenario = ColumnBox(cfg)
-    result = Driver(scenario, comm, outdir=outdir, progress=progress, restart=restart, stop=stop,
-                    stop_after_steps=stop_after_steps).run()
-    return FemSolution1D(x=scenario.profiles.x, t=result.series["t"], timeseries=result.series,
-                         completed=result.completed, message=result.message, steps=result.steps,
-                         **scenario.profiles.arrays())

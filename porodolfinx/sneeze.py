@@ -24,7 +24,7 @@ from mpi4py import MPI
 
 from geometry.sponge import Markers, build_sponge_mesh
 
-from .boundary import BoundaryCondition, BoundarySetup
+from .boundary import Boundary, FreeSlip, NoSlip, Open, Symmetry
 from .config import Config
 from .diagnostics import StateValue
 from .driver import Driver, RunResult
@@ -217,20 +217,19 @@ def core_config(cfg: SneezeConfig, units: Units) -> Config:
     )
 
 
-def sneeze_boundary(sponge, section) -> BoundarySetup:
-    """The ``[boundary]`` choices: substrate and walls for both phases, the top for the water."""
-    conditions = (
-        BoundaryCondition("substrate", "fluid", section.substrate),
-        BoundaryCondition("substrate", "solid", section.substrate),
-        BoundaryCondition("bath_walls", "fluid", section.bath_walls),
-        BoundaryCondition("bath_walls", "solid", section.bath_walls),
-        BoundaryCondition("bath_top", "fluid", section.bath_top),
-        BoundaryCondition("bath_top", "solid", "free_slip"),
-    )
+WALLS = {"no_slip": NoSlip, "free_slip": FreeSlip}  # the [boundary] wall kinds
+
+
+def sneeze_boundary(msh, sponge, section) -> Boundary:
+    """The ``[boundary]`` choices: substrate and walls for both phases, the top for the water (open,
+    or a wall), the solid sliding along the top; mirror planes of a mirrored model."""
+    both = ("fluid", "solid")
+    top = Open("bath_top") if section.bath_top == "open" else WALLS[section.bath_top]("bath_top", ("fluid",))
+    conditions = [WALLS[section.substrate]("substrate", both), WALLS[section.bath_walls]("bath_walls", both),
+                  top, FreeSlip("bath_top", ("solid",))]
     if sponge.geometry.mirror:  # mirror planes: no flow across, no tangential traction
-        conditions += (BoundaryCondition("symmetry", "fluid", "free_slip"),
-                       BoundaryCondition("symmetry", "solid", "free_slip"))
-    return BoundarySetup(sponge.facet_tags, sponge.markers.facet_names(), conditions)
+        conditions.append(Symmetry("symmetry", both))
+    return Boundary(msh, sponge.facet_tags, sponge.markers.facet_names(), conditions)
 
 
 class FibreFields(Export):
@@ -322,7 +321,7 @@ class Sneeze(Scenario):
         closed = cfg.boundary.bath_top != "open"  # then mu is defined up to a constant: pin it
         corner = [0.0 if geo.mirror else -0.5 * geo.bath_width] * (geo.dim - 1) + [0.0]
         self.stepper = TimeStepper(self.core, msh, pin_point=corner if closed else None,
-                                   boundary=sneeze_boundary(self.sponge, cfg.boundary), material=material,
+                                   boundary=sneeze_boundary(msh, self.sponge, cfg.boundary), material=material,
                                    muscle=self.muscle, forces=forces, clocks=[self.valves])
         self.diagnostics = SneezeDiagnostics(self.stepper, self.sponge, self.tissue, cfg.fem.degree - 1,
                                              enclosed=lambda X: geo.enclosed_indicator(X, UflSteps),

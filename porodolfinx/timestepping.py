@@ -23,7 +23,7 @@ from petsc4py import PETSc
 
 from .config import Config, require_multiple_of_dt
 from .diagnostics import StepIntegrals
-from .forms import Fields, PorousModel, measure
+from .forms import Fields, PorousModel
 from .layout import LAYOUT
 from .preconditioner import BlockPreconditioner, InnerSolveError, block_options, reason_name
 from .parallel import root_print
@@ -105,14 +105,13 @@ class TimeStepper:
     ``periodic`` is a list of (indicator, relation) pairs for
     ``MultiPointConstraint.create_periodic_constraint_geometrical``; ``pin_point`` is a
     point where the multiplier mu (defined up to a constant when no boundary is open) is
-    set to zero; ``boundary`` a :class:`porodolfinx.boundary.BoundarySetup` of conditions
-    on tagged facets; ``material`` and ``muscle`` are passed to the model; ``forcing``
+    set to zero; ``boundary`` a :class:`porodolfinx.boundary.Boundary`: the conditions and loads on
+    named facet markers (walls, open, drained and loaded faces, a plate); ``material`` and ``muscle`` are passed to the model; ``forcing``
     (e.g. :class:`porodolfinx.manufactured.ManufacturedForcing`) adds sources
     (``residual(model, tests)``) and boundary values (``boundary_conditions(V, W, doubly)``),
-    refreshed by ``update(t_old, t_new)`` before every step; ``faces`` a
-    :class:`porodolfinx.faces.ColumnFaces` (loads, drained faces, a plate); ``forces``: active body
+    refreshed by ``update(t_old, t_new)`` before every step; ``forces``: active body
     forces of the model (:class:`porodolfinx.forms.PorousModel`); ``clocks``: further time-dependent
-    fields with ``update(t)`` (valves). Muscles, clocks, faces and forcing are updated to the
+    fields with ``update(t)`` (valves). Muscles, clocks, boundary loads and forcing are updated to the
     scheme's evaluation time of every step (the midpoint, or t^{n+1}).
 
     ``history`` is what a multistep scheme needs beyond the current state: (the dof values at
@@ -120,14 +119,15 @@ class TimeStepper:
     """
 
     def __init__(self, cfg: Config, msh, periodic=(), pin_point=None, boundary=None, material=None,
-                 muscle=None, forcing=None, faces=None, forces=(), clocks=()):
+                 muscle=None, forcing=None, forces=(), clocks=()):
         self.cfg = cfg
         self.clocks = tuple(clocks)
         self.forcing = forcing
-        self.faces = faces
         self.msh = msh
         self.comm = msh.comm
         self.boundary = boundary
+        if boundary is not None:
+            boundary.bind(cfg)
         # mu: Taylor-Hood with the velocities; p of the compressible model is only projected
         # (no inf-sup condition), so it takes the labels' degree (porodolfinx.layout)
         doubly = cfg.model.kind == "doubly_incompressible"
@@ -140,8 +140,8 @@ class TimeStepper:
         for indicator, relation in periodic:
             for space in self._scalar_subspaces():
                 self.mpc.create_periodic_constraint_geometrical(space, indicator, relation, bcs_on_W)
-        if faces is not None:
-            faces.add_constraints(self.mpc, self.W, bcs_on_W)
+        if boundary is not None:
+            boundary.add_constraints(self.mpc, self.W, bcs_on_W)
         self.mpc.finalize()
 
         V = self.mpc.function_space
@@ -153,10 +153,7 @@ class TimeStepper:
         self.w_prev = fem.Function(V, name="state_before_previous") if self.scheme.multistep else None
         self.history = None
         self.dt = fem.Constant(msh, PETSc.ScalarType(cfg.time.dt))
-        outflow = None
-        if boundary is not None and boundary.open_tags:
-            outflow = measure("ds", msh, cfg, boundary.facet_tags)(boundary.open_tags)
-        self.model = PorousModel(cfg, msh, self.dt, material=material, muscle=muscle, outflow=outflow, faces=faces,
+        self.model = PorousModel(cfg, msh, self.dt, material=material, muscle=muscle, boundary=boundary,
                                  forces=forces)
         residual = self.model.residual(self.w, self.w_old, self.scheme, self.w_prev)
         if forcing is not None:
@@ -246,13 +243,9 @@ class TimeStepper:
                 raise ValueError(f"no multiplier dof at the pin point {pin_point}")
             bcs.append(fem.dirichletbc(fem.Function(Q), pin_dofs, LAYOUT.sub(space, lam)))
         if self.boundary is not None:
-            from .boundary import dirichlet_conditions
-
-            bcs += dirichlet_conditions(space, self.msh, self.boundary, doubly, W=self.W)
+            bcs += self.boundary.dirichlet(space, self.W, doubly)
         if self.forcing is not None:
             bcs += self.forcing.boundary_conditions(space, self.W, doubly)
-        if self.faces is not None:
-            bcs += self.faces.dirichlet(space, self.W)
         return bcs
 
     def _scalar_subspaces(self):
@@ -467,8 +460,8 @@ class TimeStepper:
         self.model.muscle.update(t)
         for clock in self.clocks:
             clock.update(t)
-        if self.faces is not None:
-            self.faces.update(t)
+        if self.boundary is not None:
+            self.boundary.update(t)
 
     def align_loads_time(self) -> None:
         """Set the muscles and face loads to the time the diagnostic rates of the current state

@@ -7,12 +7,14 @@ import ufl
 from dolfinx import fem, mesh
 from mpi4py import MPI
 
-from porodolfinx.boundary import BoundaryCondition, BoundaryError, BoundarySetup
+from porodolfinx.boundary import Boundary, BoundaryError, FreeSlip, NoSlip, Open
 from porodolfinx.config import Config
 from porodolfinx.forms import Fields
 from porodolfinx.timestepping import TimeStepper
 
 MARKERS = {"left": 1, "right": 2, "bottom": 3, "top": 4}
+WALL = {"no_slip": NoSlip, "free_slip": FreeSlip}
+BOTH = ("fluid", "solid")
 L, WIDTH, T_END = 1.0, 2.0, 0.4
 
 
@@ -35,7 +37,7 @@ def run_box(comm, n, conditions, pin):
                            output=dict(interval=T_END))
     msh, tags = tagged_box(comm, n)
     stepper = TimeStepper(cfg, msh, pin_point=[-L, 0.0] if pin else None,
-                          boundary=BoundarySetup(tags, MARKERS, tuple(conditions)))
+                          boundary=Boundary(msh, tags, MARKERS, conditions))
     f = Fields.of(stepper.w)
     g = stepper.model.porosity(f)
     ds = ufl.Measure("ds", domain=msh, subdomain_data=tags)
@@ -85,7 +87,7 @@ def run_box(comm, n, conditions, pin):
 def test_closed_box_balances_energy_and_keeps_the_solid(kind, comm):
     """Walls do no work: E(t) - E(0) = muscle work - dissipation, to the time-discretisation error
     (measured 4.3e-5 no slip, 3.4e-5 free slip at n = 8); the solid volume is kept (8e-8)."""
-    walls = [BoundaryCondition(m, phase, kind) for m in MARKERS for phase in ("fluid", "solid")]
+    walls = [WALL[kind](m, BOTH) for m in MARKERS]
     result = run_box(comm, 8, walls, pin=True)
     assert result["gross"] > 1e-3
     assert abs(result["energy_residual"]) < 1e-4
@@ -93,7 +95,7 @@ def test_closed_box_balances_energy_and_keeps_the_solid(kind, comm):
 
 
 def _walls(kind):
-    return [BoundaryCondition(m, phase, kind) for m in ("left", "right", "bottom") for phase in ("fluid", "solid")]
+    return [WALL[kind](m, BOTH) for m in ("left", "right", "bottom")]
 
 
 @pytest.mark.parametrize("kind", ["no_slip", "free_slip"])
@@ -102,7 +104,7 @@ def test_walls_hold_what_their_kind_says(kind, comm):
     free (nonzero, at least a tenth of the interior rms). Catches a free slip that also fixes the
     tangential component (it would pass the energy balance above) and a no slip that leaves
     the tangential velocity free."""
-    top = [BoundaryCondition("top", phase, kind) for phase in ("fluid", "solid")]
+    top = [WALL[kind]("top", BOTH)]
     rms = run_box(comm, 8, _walls(kind) + top, pin=True)["rms"]
     tiny = 1e3 * np.finfo(float).eps * rms["u"]
     for phase in ("fluid", "solid"):
@@ -129,7 +131,7 @@ def open_top_failures(result) -> list[str]:
     return failures
 
 
-OPEN_TOP = [BoundaryCondition("top", "fluid", "open"), BoundaryCondition("top", "solid", "free_slip")]
+OPEN_TOP = [Open("top"), FreeSlip("top", ("solid",))]
 
 
 def test_open_top_lets_water_through_with_no_net_volume(comm):
@@ -147,16 +149,16 @@ def test_open_top_lets_water_through_with_no_net_volume(comm):
 def test_a_closed_top_fails_the_open_top_check(top, comm):
     """The open-top check must be able to fail: a free-slip top has no gross flux, a top without
     any condition (the open one removed) leaves mu free there."""
-    conditions = _walls("free_slip") + ([BoundaryCondition("top", p, "free_slip") for p in ("fluid", "solid")]
-                                        if top == "free_slip" else [])
+    conditions = _walls("free_slip") + ([FreeSlip("top", BOTH)] if top == "free_slip" else [])
     failures = open_top_failures(run_box(comm, 8, conditions, pin=top == "free_slip"))
     assert failures, top
 
 
-def test_unknown_marker_and_open_solid_are_refused():
-    with pytest.raises(BoundaryError, match="marker = 'lid': unknown facet marker"):
-        BoundarySetup(None, MARKERS, (BoundaryCondition("lid", "fluid", "no_slip"),))
-    with pytest.raises(BoundaryError, match="kind 'open' is for the fluid phase only"):
-        BoundaryCondition("top", "solid", "open")
-    with pytest.raises(BoundaryError, match="kind = 'slippery'"):
-        BoundaryCondition("top", "fluid", "slippery")
+@pytest.mark.fast
+def test_unknown_marker_phase_and_condition_are_refused():
+    with pytest.raises(BoundaryError, match="marker = 'lid': unknown facet marker; known: bottom, left, right, top"):
+        Boundary(None, None, MARKERS, (NoSlip("lid"),))
+    with pytest.raises(BoundaryError, match="top: phase 'liquid': must be one of 'fluid', 'solid'"):
+        NoSlip("top", ("liquid",))
+    with pytest.raises(BoundaryError, match="'slippery': not a porodolfinx.boundary.Condition"):
+        Boundary(None, None, MARKERS, ("slippery",))

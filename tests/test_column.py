@@ -69,7 +69,7 @@ def test_reduced_solver_refuses_the_column(shared_tmp_path, comm, capsys):
 def test_plate_on_a_face_not_normal_to_an_axis_is_refused(comm):
     """A rotated box has no axis-aligned faces: a plate (and free slip) there is refused by name."""
     from porodolfinx.boundary import BoundaryError
-    from porodolfinx.faces import ColumnFaces, column_mesh
+    from porodolfinx.column import column_boundary, column_mesh
 
     cfg = Config().replace(domain={"periodic": False, "dim": 2, "cells": 4, "cross_cells": 4},
                            boundary={"left": "free_slip", "right": "drained", "top": "plate"}, load={"force": 1.0})
@@ -79,7 +79,7 @@ def test_plate_on_a_face_not_normal_to_an_axis_is_refused(comm):
     msh.geometry.x[:, 0] = math.cos(angle) * x - math.sin(angle) * y
     msh.geometry.x[:, 1] = math.sin(angle) * x + math.cos(angle) * y
     with pytest.raises(BoundaryError, match="left.*normal to a coordinate axis"):
-        ColumnFaces(cfg, msh, tags, cfg.boundary.kinds(2))
+        column_boundary(cfg, msh, tags)
 
 
 def test_plate_moves_rigidly_and_carries_the_force(comm):
@@ -100,7 +100,7 @@ def test_plate_moves_rigidly_and_carries_the_force(comm):
     result = Driver(scenario, comm, progress=False).run()
     stepper = scenario.stepper
     W = stepper.W
-    facets = scenario.faces.facet_tags.find(scenario.faces.markers["top"])
+    facets = scenario.boundary.facets("top")
     from dolfinx import fem
 
     values = []

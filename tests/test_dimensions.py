@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from porodolfinx.config import Config
-from porodolfinx.interval import solve_interval
+from porodolfinx.run import solve_interval
 
 WAVES = {"compressible_matrix": dict(kind="travelling", S0=0.05, U=0.5),
          "doubly_incompressible": dict(kind="travelling", S0=0.1, U=1.0)}

@@ -90,7 +90,7 @@ def test_kozeny_carman_run_has_the_reduced_solvers_linear_damping(comm):
     same K(g0): at linear order only K(g0) matters. The FEniCSx profiles stay within 0.3 % of
     the reduced ones over t = 10 (measured 0.006 %); a law off by a factor 2 at g0 differs by 10 %."""
     from porodolfinx.config import Config
-    from porodolfinx.interval import solve_interval
+    from porodolfinx.run import solve_interval
     from porodolfinx.reduced1d import solve_reduced
 
     cfg = Config().replace(model=dict(kind="doubly_incompressible", K=1.0, g0=0.5), muscle=dict(kind="none"),

@@ -13,7 +13,7 @@ from mpi4py import MPI
 
 from porodolfinx.cli import main
 from porodolfinx.config import Config
-from porodolfinx.interval import solve_interval
+from porodolfinx.run import solve_interval
 
 from helpers import MODELS, WAVES, clean_env, observed_orders, pulse_config, write_shared, xi_error
 from helpers import reduced_reference as reference

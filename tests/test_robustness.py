@@ -13,7 +13,8 @@ import pytest
 
 from porodolfinx.checkpoint import CheckpointError
 from porodolfinx.config import Config
-from porodolfinx.interval import interval_stepper, solve_interval
+from porodolfinx.interval import interval_stepper
+from porodolfinx.run import solve_interval
 from porodolfinx.timestepping import SolverError, StateError, TimeStepper
 
 from helpers import assert_refused, clean_env, write_shared

@@ -13,7 +13,7 @@ from helpers import observed_orders
 from mpi4py import MPI
 
 from porodolfinx.config import Config, ConfigError, config_from_dict
-from porodolfinx.interval import solve_interval
+from porodolfinx.run import solve_interval
 from porodolfinx.manufactured import ManufacturedSolution, difference_norms, run_manufactured
 from porodolfinx.verification import terzaghi_config
 

@@ -44,7 +44,7 @@ def solve(name: str, comm=None):
     else:
         from mpi4py import MPI
 
-        from porodolfinx.interval import solve_interval
+        from porodolfinx.run import solve_interval
 
         sol = solve_interval(case_config(name), comm or MPI.COMM_WORLD, progress=False)
         fields = dict(xi=sol.xi, phi=sol.phi, u_s=sol.u_s, u_f=sol.u_f)
