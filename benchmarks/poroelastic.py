@@ -1,7 +1,7 @@
 """Convergence of the classical poroelastic benchmarks against their analytical solutions.
 
 For each benchmark (porodolfinx.verification: Terzaghi, Mandel, flow through a layer, the
-column's waves) and model, the errors under refinement in h (dt fixed small) and in dt (h fixed
+column's waves, Cryer's sphere) and model, the errors under refinement in h (dt fixed small) and in dt (h fixed
 fine), with the observed orders. Writes benchmarks/results/poroelastic.{json,md}.
 
     /usr/bin/python3 benchmarks/poroelastic.py            # serial
@@ -24,6 +24,7 @@ REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))  # the package from this checkout, also for /usr/bin/python3
 
 from porodolfinx import verification as v  # noqa: E402
+from porodolfinx.cryer import run_cryer  # noqa: E402
 from porodolfinx.run import solve_interval  # noqa: E402
 
 RESULTS = Path(__file__).parent / "results"
@@ -32,6 +33,11 @@ RESULTS = Path(__file__).parent / "results"
 def run(case: str, **kwargs) -> dict:
     cfg = getattr(v, f"{case}_config")(**kwargs)
     start = time.perf_counter()
+    if case == "cryer":  # a scenario of its own; its errors are on every rank
+        result = run_cryer(cfg, progress=False)
+        errors = v.cryer_errors(cfg, result.series) if MPI.COMM_WORLD.rank == 0 else {}
+        errors["unknowns"] = result.stepper.W.dofmap.index_map.size_global
+        return {"case": case, **kwargs, "seconds": time.perf_counter() - start, **errors}
     solution = solve_interval(cfg, MPI.COMM_WORLD, progress=False)
     errors = getattr(v, f"{case}_errors")(cfg, solution) if MPI.COMM_WORLD.rank == 0 else {}
     return {"case": case, **kwargs, "seconds": time.perf_counter() - start, **errors}
@@ -68,6 +74,12 @@ STUDIES = {
                ["flux", "upstream_label", "pressure"]),
     "wave_h": ("wave", {"dt": 0.0125, "t_end": 20.0}, "cells", [50, 100, 200], ["arrival_time", "strain_trace",
                                                                                "displacement"]),
+    # Cryer's sphere (the 3D octant): cells per radius, dt in a^2 / c, up to c t / a^2 = 0.25 (the
+    # peak is near 0.04); errors over p0, the drained displacement, the peak's value and time
+    "cryer_h": ("cryer", {"dt": 0.005, "time_factor": 0.25}, "cells", [4, 6, 8],
+                ["pressure", "displacement", "peak_error", "peak_time_error"]),
+    "cryer_dt": ("cryer", {"cells": 8, "time_factor": 0.25}, "dt", [0.02, 0.01, 0.005],
+                 ["pressure", "displacement", "peak_error", "peak_time_error"]),
 }
 
 

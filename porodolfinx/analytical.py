@@ -404,3 +404,222 @@ class SteadyFlow:
         ``profile``: a result of :meth:`profile`, if already computed."""
         x, _, s, _ = self.profile() if profile is None else profile
         return self.L - float(integrate.trapezoid(s, x))
+
+
+# -- Cryer ------------------------------------------------------------------------------------
+@dataclasses.dataclass(frozen=True)
+class Cryer:
+    """A sphere of radius ``a``, drained at its surface, under the compressive surface traction
+    ``load`` (total stress sigma_rr(a) = -load) applied suddenly at t = 0+ (Cryer 1963, Q J Mech
+    Appl Math 16:401; the form with compressible constituents as in Verruijt, Theory and Problems
+    of Poroelasticity, 2016, the chapter on Cryer's problem). Derived here from the spherically
+    symmetric equations, so that it depends on no other code:
+
+    * equilibrium with a radial displacement u(r, t) gives (lambda + 2G) eps - p = f(t), eps the
+      volumetric strain: the 1D-strain modulus M_oed = lambda + 2G; the surface traction gives
+      f = (-load M_oed + 4G/3 P) / K_d, P(t) the volume average of p and K_d = lambda + 2G/3;
+    * storage: (1/M + 1/M_oed) p_t = k lap p - f'(t) / M_oed, so p_t = c lap p - beta P'(t) with
+      the consolidation coefficient c = k / (1/M + 1/M_oed) (the 1D one,
+      :attr:`BiotParameters.consolidation_1d`) and beta = 4G / (3 K_d M_oed (1/M + 1/M_oed));
+    * undrained at t = 0+: p0 = B load, B = M / (K_d + M) (Skempton's coefficient; 1 for
+      incompressible constituents);
+    * by Laplace transform, p(r, t) = p0 sum_j (1 + beta) (1 - a sin(xi_j r/a) / (r sin xi_j))
+      exp(-xi_j^2 c t / a^2) / D_j with D_j = -(3 beta / 2) (1/sin^2 xi_j + cot xi_j / xi_j
+      - 2/xi_j^2), over the positive roots of (1 + beta) xi^2 + 3 beta (xi cot xi - 1) = 0 (for
+      incompressible constituents 1 - xi cot xi = eta xi^2 / 2 with eta = (1 - nu) / (1 - 2 nu),
+      Cryer's equation), one in each interval (n pi, (n + 1) pi);
+    * the surface displacement (outward positive) is u(a, t) = -a (load - P(t)) / (3 K_d): from
+      -a (1 - B) load / (3 K_d) undrained to -a load / (3 K_d) drained.
+
+    :meth:`centre_pressure_laplace` gives the transformed solution this series inverts
+    (checked against the series by a numerical inversion, and both against
+    :func:`cryer_radial_fe`, in tests/test_cryer.py).
+    """
+
+    biot: BiotParameters
+    radius: float
+    load: float
+    terms: int = 300
+
+    def __post_init__(self):
+        if self.biot.dim != 3:
+            raise ValueError("Cryer's sphere is three-dimensional: biot_parameters(model, 3)")
+
+    @property
+    def drained_bulk(self) -> float:
+        return self.biot.bulk
+
+    @property
+    def consolidation(self) -> float:
+        """c = k / (1/M + 1/M_oed)."""
+        return self.biot.consolidation_1d
+
+    @property
+    def beta(self) -> float:
+        b = self.biot
+        return 4.0 * b.shear / (3.0 * b.bulk * b.oedometric * b.storage_oedometric)
+
+    @property
+    def initial_pressure(self) -> float:
+        """p0 = B load."""
+        return self.biot.skempton * self.load
+
+    def time_factor(self, t):
+        """c t / a^2."""
+        return self.consolidation * np.asarray(t, dtype=float) / self.radius ** 2
+
+    @functools.cached_property
+    def roots(self) -> np.ndarray:
+        beta = self.beta
+
+        def g(x):  # the characteristic equation times sin(xi): smooth
+            return ((1 + beta) * x ** 2 - 3 * beta) * np.sin(x) + 3 * beta * x * np.cos(x)
+
+        # g ~ xi^3 > 0 near 0 (it cancels to round-off below 1e-4), g(n pi) = 3 beta n pi (-1)^n
+        lower = [1e-2] + [n * np.pi + 1e-9 for n in range(1, self.terms)]
+        return np.array([optimize.brentq(g, lo, (n + 1) * np.pi - 1e-9, xtol=1e-15, maxiter=200)
+                         for n, lo in enumerate(lower)])
+
+    @functools.cached_property
+    def _weights(self) -> np.ndarray:
+        xi, beta = self.roots, self.beta
+        return -(1.5 * beta) * (1 / np.sin(xi) ** 2 + 1 / (np.tan(xi) * xi) - 2 / xi ** 2)
+
+    @property
+    def earliest_time_factor(self) -> float:
+        """c t / a^2 below which :attr:`terms` terms do not converge (exp(-xi_max^2 c t / a^2) > e^-40)."""
+        return 40.0 / (np.pi * self.terms) ** 2
+
+    def _decay(self, t) -> np.ndarray:
+        T = self.time_factor(t)
+        if np.any(T < self.earliest_time_factor):
+            raise ValueError(f"Cryer series: c t / a^2 = {float(np.min(T)):.3g} is below "
+                             f"{self.earliest_time_factor:.3g}, where {self.terms} terms do not converge; "
+                             "give more terms")
+        return np.exp(-np.outer(T, self.roots ** 2))
+
+    def pressure(self, r, t) -> np.ndarray:
+        """p(r, t) for t > 0 (arrays of radii at one time)."""
+        r = np.atleast_1d(np.asarray(r, dtype=float))
+        xi = self.roots
+        with np.errstate(invalid="ignore", divide="ignore"):
+            shape = np.where(r[:, None] > 0, self.radius * np.sin(np.outer(r, xi) / self.radius)
+                             / (r[:, None] * np.sin(xi)), xi / np.sin(xi))
+        terms = (1 + self.beta) * (1 - shape) / self._weights * self._decay([t])[0]
+        return self.initial_pressure * terms.sum(axis=1)
+
+    def centre_pressure(self, t) -> np.ndarray:
+        """p(0, t) for times t > 0."""
+        xi = self.roots
+        terms = (1 + self.beta) * (1 - xi / np.sin(xi)) / self._weights
+        return self.initial_pressure * (self._decay(t) @ terms)
+
+    def mean_pressure(self, t) -> np.ndarray:
+        """P(t), the volume average of p, for times t > 0."""
+        beta = self.beta
+        return self.initial_pressure * (self._decay(t) @ (-(1 + beta) / beta / self._weights))
+
+    def surface_displacement(self, t) -> np.ndarray:
+        """u(a, t), outward positive, for times t > 0 (-a (load - P) / (3 K_d))."""
+        return -self.radius * (self.load - self.mean_pressure(t)) / (3.0 * self.drained_bulk)
+
+    def centre_pressure_laplace(self, s) -> np.ndarray:
+        """The Laplace transform of p(0, t) at complex ``s``: p0 (1 + beta) (1 - x / sinh x) /
+        (s (1 + beta Phi(x))), x = a sqrt(s / c), Phi = 1 - 3 (x coth x - 1) / x^2."""
+        s = np.asarray(s, dtype=complex)
+        x = self.radius * np.sqrt(s / self.consolidation)
+        phi = 1 - 3 * (x / np.tanh(x) - 1) / x ** 2
+        return self.initial_pressure * (1 + self.beta) * (1 - x / np.sinh(x)) / (s * (1 + self.beta * phi))
+
+    def peak(self) -> tuple[float, float]:
+        """(time, value) of the centre pressure's maximum (the Mandel-Cryer effect)."""
+        a2c = self.radius ** 2 / self.consolidation
+        times = a2c * np.logspace(np.log10(self.earliest_time_factor), 0.5, 2000)
+        i = int(np.argmax(self.centre_pressure(times)))
+        best = optimize.minimize_scalar(lambda s: -self.centre_pressure([s])[0], bracket=(times[max(i - 1, 0)],
+                                        times[i], times[min(i + 1, len(times) - 1)]))
+        return float(best.x), float(-best.fun)
+
+
+def talbot_inversion(transform, t: float, nodes: int = 32) -> float:
+    """f(t) from its Laplace transform by the fixed Talbot contour (Abate & Valko 2004, Int J Numer
+    Meth Eng 60:979): accurate to about 1e-9 in double precision for smooth decaying f."""
+    r = 2.0 * nodes / (5.0 * t)
+    theta = np.arange(1, nodes) * np.pi / nodes
+    cot = 1.0 / np.tan(theta)
+    s = r * theta * (cot + 1j)
+    sigma = theta + (theta * cot - 1.0) * cot
+    total = 0.5 * np.exp(r * t) * transform(np.array([r + 0j]))[0].real
+    total += np.sum((np.exp(t * s) * transform(s) * (1 + 1j * sigma)).real)
+    return float(r / nodes * total)
+
+
+def cryer_radial_fe(biot: BiotParameters, radius: float, load: float, times, elements: int = 200,
+                    steps_per_unit: int = 4000) -> dict[str, np.ndarray]:
+    """Cryer's problem solved by a radial finite-element method, independent of the series: the
+    spherically symmetric linear poroelastic equations in r in [0, a] (weight r^2), P2 radial
+    displacement u (u(0) = 0), P1 pore pressure p (p(a) = 0), sigma_rr(a) = -load from t = 0+;
+    implicit Euler from the undrained state, Richardson-extrapolated over dt and dt/2 (second
+    order), ``steps_per_unit`` steps per a^2 / c. Returns the centre pressure and the surface
+    displacement (outward positive) at ``times``."""
+    from scipy.linalg import lu_factor, lu_solve
+
+    b = biot
+    lam, G, S, k = b.lame, b.shear, 1.0 / b.biot_modulus, b.mobility
+    n = elements
+    nodes = np.linspace(0.0, radius, n + 1)
+    nu, npr = 2 * n + 1, n + 1
+    gauss, gw = np.polynomial.legendre.leggauss(4)
+    Kuu = np.zeros((nu, nu))
+    Kup = np.zeros((nu, npr))
+    Mpp = np.zeros((npr, npr))
+    Kpp = np.zeros((npr, npr))
+    for e in range(n):
+        r0, r1 = nodes[e], nodes[e + 1]
+        h = r1 - r0
+        for xg, wg in zip(gauss, gw):
+            s = 0.5 * (xg + 1)
+            r = r0 + s * h
+            w = wg * 0.5 * h * r ** 2
+            N2 = np.array([2 * (s - 0.5) * (s - 1), -4 * s * (s - 1), 2 * s * (s - 0.5)])
+            dN2 = np.array([4 * s - 3, -8 * s + 4, 4 * s - 1]) / h
+            N1, dN1 = np.array([1 - s, s]), np.array([-1.0, 1.0]) / h
+            iu, ip = [2 * e, 2 * e + 1, 2 * e + 2], [e, e + 1]
+            err, ett = dN2, N2 / r  # eps_rr, eps_theta of each shape
+            vol = err + 2 * ett
+            Kuu[np.ix_(iu, iu)] += w * (lam * np.outer(vol, vol) + 2 * G * (np.outer(err, err) + 2 * np.outer(ett, ett)))
+            Kup[np.ix_(iu, ip)] += w * np.outer(vol, N1)
+            Mpp[np.ix_(ip, ip)] += w * S * np.outer(N1, N1)
+            Kpp[np.ix_(ip, ip)] += w * k * np.outer(dN1, dN1)
+    force = np.zeros(nu)
+    force[-1] = -load * radius ** 2
+    free_u, free_p = np.arange(1, nu), np.arange(npr - 1)  # u(0) = 0, p(a) = 0
+    Kuu, Kup = Kuu[np.ix_(free_u, free_u)], Kup[np.ix_(free_u, free_p)]
+    Mpp, Kpp, force = Mpp[np.ix_(free_p, free_p)], Kpp[np.ix_(free_p, free_p)], force[free_u]
+    nfu = len(free_u)
+
+    def run(dt):
+        # [Kuu, -Kup; Kup^T, Mpp + dt Kpp] [u; p]^{n+1} = [f; Kup^T u^n + Mpp p^n]  (implicit Euler)
+        A = np.block([[Kuu, -Kup], [Kup.T, Mpp + dt * Kpp]])
+        lu = lu_factor(A)
+        u, p = np.zeros(nfu), np.zeros(len(free_p))
+        # the undrained jump at t = 0+: no time for flow
+        y = lu_solve(lu_factor(np.block([[Kuu, -Kup], [Kup.T, Mpp]])), np.concatenate([force, np.zeros(len(free_p))]))
+        u, p = y[:nfu], y[nfu:]
+        out_p, out_u, t, i = [], [], 0.0, 0
+        for target in np.sort(np.asarray(times, dtype=float)):
+            while t < target - 1e-12 * max(target, 1.0):
+                y = lu_solve(lu, np.concatenate([force, Kup.T @ u + Mpp @ p]))
+                u, p = y[:nfu], y[nfu:]
+                t += dt
+                i += 1
+            out_p.append(p[0])
+            out_u.append(u[-1])
+        return np.array(out_p), np.array(out_u)
+
+    dt = radius ** 2 / b.consolidation_1d / steps_per_unit
+    grid = np.asarray(times, dtype=float) / dt
+    if np.abs(grid - np.round(grid)).max() > 1e-6:
+        raise ValueError("cryer_radial_fe: the times must be multiples of a^2 / (c steps_per_unit)")
+    coarse, fine = run(dt), run(dt / 2)
+    return {"centre_pressure": 2 * fine[0] - coarse[0], "surface_displacement": 2 * fine[1] - coarse[1]}

@@ -81,6 +81,10 @@ class Ramp:
         if not (math.isfinite(self.duration) and self.duration >= 0.0):
             raise BoundaryError(f"ramp duration = {self.duration!r}: must be a finite number >= 0")
 
+    def jumps_in(self, t0: float, t1: float) -> bool:
+        """Whether the load jumps in the step from ``t0`` to ``t1``: a sudden load, at t = 0+."""
+        return self.duration == 0.0 and t0 <= 0.0 < t1
+
     def factor(self, t: float) -> float:
         if self.duration == 0.0 or t >= self.duration:
             return 1.0
@@ -301,6 +305,10 @@ class Boundary:
     def loaded_markers(self) -> list[str]:
         """The markers carrying a load (a traction or the plate's force)."""
         return [c.marker for c in self.conditions if isinstance(c, Loaded | Plate)]
+
+    def jumps_in(self, t0: float, t1: float) -> bool:
+        """Whether a load jumps in the step from ``t0`` to ``t1`` (a sudden load's first step)."""
+        return any(c.course.jumps_in(t0, t1) for c in self.conditions if hasattr(c, "course"))
 
     def update(self, t: float) -> None:
         """The loads at time ``t`` (the scheme's evaluation time of the step)."""

@@ -51,6 +51,13 @@ def _load_sneeze(args):
     return load_sneeze_config(args.config, dim=args.dim)
 
 
+def _load_cryer(args):
+    """The configuration of ``porodolfinx cryer`` (:class:`porodolfinx.cryer.CryerConfig`)."""
+    from .cryer import load_cryer_config
+
+    return load_cryer_config(args.config)
+
+
 def _describe_run(cfg) -> str:
     return f"{cfg.model.kind}, muscle {cfg.muscle.kind}, {cfg.domain.cells} cells, t_end = {cfg.time.t_end}"
 
@@ -59,13 +66,20 @@ def _describe_sneeze(cfg) -> str:
     return f"{cfg.sponge.dim}D, t_end = {cfg.end_time:g} s, dt = {cfg.time.dt:g} s"
 
 
+def _describe_cryer(cfg) -> str:
+    return (f"{cfg.model.kind}, radius {cfg.sphere.radius:g}, {cfg.mesh.cells_per_radius} cells per radius, "
+            f"{cfg.steps} steps of {cfg.time.dt:g}")
+
+
 # subcommand -> (loader of its validated configuration, one line about it, its root dataclass)
 def _loaders() -> dict:
     from .config import Config
+    from .cryer import CryerConfig
     from .sneeze_config import SneezeConfig
 
     return {"run": (_load_run, _describe_run, Config), "reduced1d": (_load_reduced1d, _describe_run, Config),
-            "sneeze": (_load_sneeze, _describe_sneeze, SneezeConfig)}
+            "sneeze": (_load_sneeze, _describe_sneeze, SneezeConfig),
+            "cryer": (_load_cryer, _describe_cryer, CryerConfig)}
 
 
 def _with_section_hint(err: ConfigError, command: str) -> ConfigError:
@@ -165,6 +179,21 @@ def _cmd_sneeze(args) -> int:
     return EXIT_OK if result.completed else EXIT_SOLVER_STOPPED
 
 
+def _cmd_cryer(args) -> int:
+    cfg = _resolved(args, "cryer")
+    if args.print_config:
+        return EXIT_OK
+    from .checkpoint import StopRequest
+    from .cryer import run_cryer
+    from .parallel import root_print, world
+
+    with StopRequest() as stop:  # SIGINT/SIGTERM: finish the step, write a checkpoint, exit
+        result = run_cryer(cfg, args.output, world(), progress=not args.quiet, restart=args.restart, stop=stop)
+    root_print(f"cryer: {result.message} ({result.steps} steps, {result.wall_time:.1f} s); wrote "
+               f"{', '.join(sorted({Path(f).name for f in result.files}))} to {args.output}")
+    return EXIT_OK if result.completed else EXIT_SOLVER_STOPPED
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="porodolfinx",
@@ -192,7 +221,7 @@ def build_parser() -> argparse.ArgumentParser:
                      help="continue from the checkpoint in DIR/checkpoint (same number of MPI ranks)")
     add("reduced1d", _cmd_reduced1d, "solve the paper's reduced 1D equations for the back-to-labels maps")
     validate = add("validate", _cmd_validate, "check a configuration file for a subcommand and exit", output=False)
-    validate.add_argument("--for", dest="for_command", choices=("run", "reduced1d", "sneeze"), default="run",
+    validate.add_argument("--for", dest="for_command", choices=tuple(_loaders()), default="run",
                           help="the subcommand the file is for (default: run)")
     validate.add_argument("--dim", type=int, choices=(2, 3), default=None, help="with --for sneeze: as sneeze --dim")
     validate.add_argument("--print-config", action="store_true", help="also print the resolved configuration")
@@ -200,6 +229,10 @@ def build_parser() -> argparse.ArgumentParser:
     sneeze.add_argument("--dim", type=int, choices=(2, 3), default=None, help=dim_help)
     sneeze.add_argument("--restart", type=Path, default=None, metavar="DIR",
                         help="continue from the checkpoint in DIR/checkpoint (same number of MPI ranks)")
+    cryer = add("cryer", _cmd_cryer, "Cryer's sphere: sudden compression of a drained poroelastic sphere, against "
+                "Cryer's series (MPI-parallel)")
+    cryer.add_argument("--restart", type=Path, default=None, metavar="DIR",
+                       help="continue from the checkpoint in DIR/checkpoint (same number of MPI ranks)")
     return parser
 
 

@@ -25,6 +25,7 @@ from .config import Config
 from .diagnostics import StateValue, StepIntegral, integral
 from .exports import AxisProfiles
 from .interval import PROFILE_FIELDS, PeriodicBox, set_initial_labels
+from .muscle import LabelMuscle
 from .timestepping import TimeStepper
 
 FACE_MARKERS = {"left": 1, "right": 2, "bottom": 3, "top": 4, "back": 5, "front": 6}
@@ -118,7 +119,8 @@ class ColumnBox(PeriodicBox):
         msh, facet_tags = column_mesh(cfg, comm)
         self.boundary = column_boundary(cfg, msh, facet_tags)
         pin = None if self.boundary.fixes_multiplier else column_pin_point(cfg)
-        self.stepper = TimeStepper(cfg, msh, pin_point=pin, boundary=self.boundary)
+        self.stepper = TimeStepper(cfg, msh, pin_point=pin, boundary=self.boundary,
+                                   muscle=LabelMuscle(cfg.muscle, cfg.domain, msh))
         set_initial_labels(self.stepper, cfg)
         w = self.stepper.w
         loaded = self.boundary.loaded_markers()

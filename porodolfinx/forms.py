@@ -41,7 +41,7 @@ from .friction import friction_law
 from .kinematics import LabelKinematics, porosity_from_fluid_label, solid_fraction
 from .layout import LAYOUT
 from .materials import UniformMaterial
-from .muscle import LabelMuscle
+from .muscle import NoMuscle
 from .potentials import potential_from_config, require_pressure_free, stress_and_pressure
 
 
@@ -118,9 +118,10 @@ class Rates:
 class PorousModel:
     """Constitutive relations and weak forms of one configured model on a mesh.
 
-    ``material`` (default: uniform, from ``[model]``) gives the reference fields as
-    functions of the label; ``muscle`` (default: the ``[muscle]`` protocol) has
-    ``update(t)`` and ``stress(X, solid)``; ``boundary`` (:class:`porodolfinx.boundary.Boundary`)
+    ``cfg``: any configuration root with the sections ``model``, ``fem`` (and, for the stepper,
+    ``solver`` and ``time``). ``material`` (default: uniform, from ``[model]``) gives the reference
+    fields as functions of the label; ``muscle`` (default: none) has ``update(t)`` and
+    ``stress(X, solid)``; ``boundary`` (:class:`porodolfinx.boundary.Boundary`)
     adds the boundary terms of open, drained and loaded faces and a plate; ``forces`` are active body forces outside the potential
     (a pump, a ring's hoop pull), each with ``densities(model, f)`` -> (on the fluid, on the
     solid), UFL vectors per current volume, external forces of the Lagrange-d'Alembert principle;
@@ -138,7 +139,7 @@ class PorousModel:
         self.potential = potential_from_config(m)
         if self.doubly:
             require_pressure_free(self.potential, m.potential)
-        self.muscle = muscle or LabelMuscle(cfg.muscle, cfg.domain, msh)
+        self.muscle = muscle if muscle is not None else NoMuscle(msh)
         self.boundary = boundary
         self.forces = tuple(forces)
         self.dim = msh.geometry.dim

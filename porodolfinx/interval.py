@@ -20,6 +20,7 @@ from .config import Config
 from .diagnostics import StepIntegral, integral
 from .exports import AxisProfiles
 from .initial import initial_labels
+from .muscle import LabelMuscle
 from .output1d import Solution1D
 from .scenario import Scenario, Schedule
 from .timestepping import TimeStepper, step_counts
@@ -90,7 +91,8 @@ def interval_stepper(cfg: Config, comm: MPI.Comm = MPI.COMM_WORLD) -> TimeSteppe
     The initial label displacement depends on x only: xi = (xi_1(x), 0, ...).
     """
     msh = periodic_box_mesh(cfg, comm)
-    stepper = TimeStepper(cfg, msh, [periodic_box_map(cfg)], pin_point=interior_pin_point(cfg))
+    stepper = TimeStepper(cfg, msh, [periodic_box_map(cfg)], pin_point=interior_pin_point(cfg),
+                          muscle=LabelMuscle(cfg.muscle, cfg.domain, msh))
     set_initial_labels(stepper, cfg)
     return stepper
 

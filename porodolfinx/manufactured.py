@@ -41,6 +41,7 @@ from .driver import Driver
 from .forms import Fields, Rates
 from .kinematics import identity
 from .materials import UniformMaterial
+from .muscle import LabelMuscle
 from .scenario import Scenario, Schedule
 from .layout import LAYOUT
 from .timestepping import SolverError, TimeStepper
@@ -205,7 +206,8 @@ class ManufacturedBox(Scenario):
 
     def build(self, comm):
         msh = box_mesh(self.cfg.domain.dim, self.cells, comm)
-        stepper = self.stepper = TimeStepper(self.cfg, msh, forcing=self.forcing(self.solution, msh))
+        stepper = self.stepper = TimeStepper(self.cfg, msh, forcing=self.forcing(self.solution, msh),
+                                             muscle=LabelMuscle(self.cfg.muscle, self.cfg.domain, msh))
         x = ufl.SpatialCoordinate(msh)
         initial = self.solution.fields(x, fem.Constant(msh, PETSc.ScalarType(0.0)))
         for name, exact in initial.items():

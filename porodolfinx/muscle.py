@@ -149,6 +149,23 @@ def fibre_direction(cfg: MuscleConfig, dim: int):
     return ufl.as_vector([np.cos(angle), np.sin(angle)] + [0.0] * (dim - 2))
 
 
+class NoMuscle:
+    """No active stress (the passive benchmarks): s = 0, as a zero constant tensor, so that the
+    muscle's terms stay in the forms with the same structure as a muscle's."""
+
+    def __init__(self, msh):
+        from dolfinx import fem
+
+        dim = msh.geometry.dim
+        self.zero = fem.Constant(msh, np.zeros((dim, dim)))
+
+    def update(self, t: float) -> None:
+        pass
+
+    def stress(self, X, solid):
+        return self.zero
+
+
 class LabelMuscle:
     """The ``[muscle]`` protocol along one uniform reference fibre: s = T(t, X) a (x) a."""
 

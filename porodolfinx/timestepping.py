@@ -407,13 +407,18 @@ class TimeStepper:
 
         A multistep scheme without history starts with one TR-BDF2 step (:mod:`porodolfinx.schemes`):
         an implicit midpoint stage to t + gamma dt, then a BDF2 stage to t + dt from t and that
-        stage; the history is then (the state at t, dt)."""
+        stage; the history is then (the state at t, dt). After a step in which a load jumps (a
+        sudden load's first step) the history is dropped: the next step starts the scheme afresh
+        from the loaded state (the step before the jump is no smooth history: BDF2 differenced
+        across it put 5 % of p0 into Cryer's centre pressure at the second step)."""
         dt = float(self.dt.value)
+        t_start = self.t
         self.last_step_coefficients = None
         if not self.scheme.multistep or self.history is not None:
             report = self._advance(dt, None if self.history is None else dt / self.history[1])
             if self.scheme.multistep:
                 self.last_step_coefficients = self.scheme.step_coefficients()
+            self.forget_history_across_jumps(t_start)
             return report
         start = self.snapshot()
         try:
@@ -426,8 +431,14 @@ class TimeStepper:
             self.set_dt(dt)
         self.history = (start[0], dt)
         self.step_index = start[2] + 1
+        self.forget_history_across_jumps(t_start)
         return NewtonReport(first.iterations + second.iterations, second.residual,
                             first.linear_iterations + second.linear_iterations)
+
+    def forget_history_across_jumps(self, t_start: float) -> None:
+        """Drop a multistep scheme's history if a boundary load jumped between ``t_start`` and now."""
+        if self.scheme.multistep and self.boundary is not None and self.boundary.jumps_in(t_start, self.t):
+            self.history = None
 
     def _advance(self, dt: float, ratio: float | None) -> NewtonReport:
         """One step of size ``dt`` (the scheme's ratio dt / dt_prev, or None without history)."""
@@ -747,6 +758,7 @@ def adaptive_advance(stepper: TimeStepper, dt: float, dt_limit: float, measure=N
         if ratio <= 1.0:
             if stepper.scheme.multistep:
                 stepper.history = (start[0], dt)
+                stepper.forget_history_across_jumps(start[1])
                 if measure is not None:
                     carry = StepIntegrals.merged(carry, increments)
             reports = [full] + halves

@@ -23,6 +23,7 @@ from porodolfinx.driver import Driver
 from porodolfinx.hoop import HoopStiffness
 from porodolfinx.interval import PeriodicBox, interior_pin_point, periodic_box_map, periodic_box_mesh
 from porodolfinx.materials import BlendedMaterial, UniformMaterial
+from porodolfinx.muscle import LabelMuscle
 from porodolfinx.pump import SlipPump
 from porodolfinx.sneeze_protocol import smooth_ramp
 from porodolfinx.timestepping import TimeStepper
@@ -82,7 +83,8 @@ class PumpedBox(PeriodicBox):
         material = BlendedMaterial(indicator=lambda X: 1.0, body=uniform, bath=uniform, friction_field=valve)
         forces = [pump] + ([self.hoops] if self.hoops is not None else [])
         self.stepper = TimeStepper(cfg, msh, [periodic_box_map(cfg)], pin_point=interior_pin_point(cfg),
-                                   material=material, forces=forces, clocks=[valve, pump])
+                                   material=material, forces=forces, clocks=[valve, pump],
+                                   muscle=LabelMuscle(cfg.muscle, cfg.domain, msh))
         return self.stepper
 
 

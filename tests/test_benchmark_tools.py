@@ -11,6 +11,8 @@ from helpers import REPO
 sys.path.insert(0, os.path.join(REPO, "benchmarks"))
 from mms_convergence import two_term_misfits  # noqa: E402
 
+pytestmark = pytest.mark.fast  # the whole module is in the quick selection (pytest -m fast)
+
 LEVELS = [6, 9, 12, 16]
 H = 1.0 / np.array(LEVELS, float)
 TOLERANCE = 1e3 * np.finfo(float).eps

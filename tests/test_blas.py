@@ -1,8 +1,12 @@
+
 """The BLAS under MUMPS: scripts/setup.sh installs OpenBLAS, and a run that would factorise on
 Debian's reference BLAS (3-7x slower, benchmarks/results/mumps_blas.md) says so."""
 
+import pytest
 from petsc4py import PETSc  # noqa: F401  (maps PETSc's BLAS into this process)
 
+
+pytestmark = pytest.mark.fast  # the whole module is in the quick selection (pytest -m fast)
 from porodolfinx import blas
 
 REFERENCE = "/usr/lib/x86_64-linux-gnu/blas/libblas.so.3.11.0"

@@ -10,6 +10,7 @@ from mpi4py import MPI
 from porodolfinx.boundary import Boundary, BoundaryError, FreeSlip, NoSlip, Open
 from porodolfinx.config import Config
 from porodolfinx.forms import Fields
+from porodolfinx.muscle import LabelMuscle
 from porodolfinx.timestepping import TimeStepper
 
 MARKERS = {"left": 1, "right": 2, "bottom": 3, "top": 4}
@@ -37,7 +38,7 @@ def run_box(comm, n, conditions, pin):
                            output=dict(interval=T_END))
     msh, tags = tagged_box(comm, n)
     stepper = TimeStepper(cfg, msh, pin_point=[-L, 0.0] if pin else None,
-                          boundary=Boundary(msh, tags, MARKERS, conditions))
+                          boundary=Boundary(msh, tags, MARKERS, conditions), muscle=LabelMuscle(cfg.muscle, cfg.domain, msh))
     f = Fields.of(stepper.w)
     g = stepper.model.porosity(f)
     ds = ufl.Measure("ds", domain=msh, subdomain_data=tags)
@@ -98,6 +99,7 @@ def _walls(kind):
     return [WALL[kind](m, BOTH) for m in ("left", "right", "bottom")]
 
 
+@pytest.mark.fast
 @pytest.mark.parametrize("kind", ["no_slip", "free_slip"])
 def test_walls_hold_what_their_kind_says(kind, comm):
     """On the walls: no slip gives u = 0; free slip gives u . n = 0 with the tangential velocity

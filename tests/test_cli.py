@@ -12,6 +12,8 @@ from porodolfinx.io import read_timeseries
 
 from helpers import assert_refused, clean_env, write_shared
 
+pytestmark = pytest.mark.fast  # the whole module is in the quick selection (pytest -m fast)
+
 SMALL_RUN = """
 [model]
 kind = "doubly_incompressible"
@@ -140,7 +142,6 @@ def test_sneeze_3d_defaults_to_the_block_solver_unless_a_solver_is_named():
     assert sneeze_overrides(2, {}) == {"sponge": {"dim": 2}} and sneeze_overrides(None, {}) == {}
 
 
-@pytest.mark.fast
 def test_validate_checks_the_file_for_the_subcommand_it_names(shared_tmp_path, comm, capsys):
     """``validate --for sneeze`` checks a sneeze file as ``sneeze`` would (naming the bad value);
     without it the file is checked as a ``run`` file, and a sneeze section then says which
@@ -160,7 +161,6 @@ def test_validate_checks_the_file_for_the_subcommand_it_names(shared_tmp_path, c
         assert "valid sneeze configuration (2D" in capsys.readouterr().out
 
 
-@pytest.mark.fast
 @pytest.mark.parametrize("argv", [["run"], ["reduced1d"], ["sneeze"], ["sneeze", "--dim", "3"],
                                   ["validate", "--for", "sneeze", "--dim", "3"]])
 def test_print_config_prints_the_resolved_configuration_and_runs_nothing(argv, shared_tmp_path, comm, capsys):
@@ -188,7 +188,6 @@ def test_print_config_prints_the_resolved_configuration_and_runs_nothing(argv, s
         assert load_config(printed) == Config()
 
 
-@pytest.mark.fast
 def test_the_3d_preset_is_validated_like_a_user_file(monkeypatch, tmp_path):
     """The 3D defaults are a TOML file checked as any sneeze file: a bad value in it is refused with
     the preset's path, the key and the value. Bug it catches: presets applied unvalidated."""

@@ -17,6 +17,8 @@ from porodolfinx.layout import LAYOUT
 
 from helpers import assert_refused, write_shared
 
+pytestmark = pytest.mark.fast  # the whole module is in the quick selection (pytest -m fast)
+
 COLUMN = '[domain]\nperiodic = false\n'
 COLUMN_2D = '[domain]\nperiodic = false\ndim = 2\ncells = 4\n'
 # (TOML text, words the one-line message must contain)

@@ -15,6 +15,8 @@ from mpi4py import MPI
 
 from porodolfinx.potentials import POTENTIALS, stress_and_pressure
 
+pytestmark = pytest.mark.fast  # the whole module is in the quick selection (pytest -m fast)
+
 PARAMETERS = dict(alpha=1.3, beta=0.7, shear=0.4, g0=0.35)
 G = 0.45  # the porosity, independent of b (compressible matrix)
 TOL = 1e3 * np.finfo(float).eps

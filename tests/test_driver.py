@@ -13,6 +13,8 @@ from porodolfinx.cli import main
 
 from helpers import assert_refused, write_shared
 
+pytestmark = pytest.mark.fast  # the whole module is in the quick selection (pytest -m fast)
+
 RUN = """
 [model]
 kind = "doubly_incompressible"

@@ -9,6 +9,8 @@ from mpi4py import MPI
 from geometry.sponge import GeometryError, SpongeGeometry, build_sponge_mesh, cells_across_wall
 from porodolfinx.fibres import reference_direction
 
+pytestmark = pytest.mark.fast  # the whole module is in the quick selection (pytest -m fast)
+
 COARSE = {2: 3.0, 3: 4.0}
 
 

@@ -21,6 +21,7 @@ from helpers import reduced_reference as reference
 PULSE = pulse_config()
 
 
+@pytest.mark.fast
 @pytest.mark.parametrize("model", MODELS)
 def test_total_momentum_exact_and_D_consistent(model, comm):
     """Conservation form: M = M_s + M_f conserved to 1e-10 of max |M_s| (periodic)."""
@@ -153,6 +154,7 @@ def test_two_ranks_equal_serial(case, shared_tmp_path, comm):
             assert np.abs(a - b).max() <= 1e-10 * np.abs(b).max()
 
 
+@pytest.mark.fast
 def test_failed_newton_stops_with_reason_and_keeps_outputs(shared_tmp_path, comm, capsys):
     cfg_path = shared_tmp_path / "fail.toml"
     # one Newton iteration cannot reach atol = 1e-30

@@ -13,6 +13,8 @@ from porodolfinx.sneeze import NumpySteps
 from porodolfinx.sneeze_config import ProtocolSection
 from porodolfinx.sneeze_protocol import SneezeSchedule
 
+pytestmark = pytest.mark.fast  # the whole module is in the quick selection (pytest -m fast)
+
 
 def test_protocol_follows_the_observed_sequence():
     """Every cycle: the osculum constricts first, the ostia are closed when the wall contracts

@@ -10,6 +10,8 @@ from porodolfinx.potentials import PaperPotential, PotentialError, stress_and_pr
 
 from helpers import integrate
 
+pytestmark = pytest.mark.fast  # the whole module is in the quick selection (pytest -m fast)
+
 ALPHA, BETA, SHEAR, G0 = 1.3, 0.7, 0.4, 0.35
 
 

@@ -195,6 +195,7 @@ def test_failed_krylov_solve_names_the_reason():
         assert np.array_equal(stepper.w.x.array, before)  # the state of the last good step is kept
 
 
+@pytest.mark.fast
 @pytest.mark.parametrize("kind", ["doubly_incompressible", "compressible_matrix"])
 def test_matrices_hold_every_entry_of_their_forms(kind):
     """The Jacobian, P and the screened Schur part live on the constrained pattern cut to the
@@ -231,6 +232,7 @@ def test_kept_preconditioner_gives_the_same_steps():
     assert kept.preconditioner_updates == updates + 1
 
 
+@pytest.mark.fast
 def test_block_options_leave_no_global_options():
     interval_stepper(box_config("doubly_incompressible", 2, 8, "block"), COMM)
     assert not any(key.startswith("porodolfinx_") for key in PETSc.Options().getAll())
@@ -359,6 +361,7 @@ def test_krylov_solve_without_absolute_tolerance_stops_at_its_relative_one():
     ("fieldsplit_mu_laplace_", "inner solve porodolfinx_newton_fieldsplit_mu_laplace_ failed: KSP reason DIVERGED_MAX_IT"),
     ("fieldsplit_labels_", "inner solve porodolfinx_newton_fieldsplit_labels_ failed: KSP reason DIVERGED_MAX_IT"),
 ])
+@pytest.mark.fast
 def test_failed_inner_solve_is_reported(inner, expected):
     """An inner Krylov solve that cannot converge (one Jacobi-preconditioned CG iteration to
     1e-14; the 2D labels' default is an exact solve) stops Newton with its reason, and the state
@@ -427,6 +430,7 @@ def test_block_solver_takes_the_plug_closing(tmp_path_factory):
     assert np.mean(iterations) <= 60, iterations
 
 
+@pytest.mark.fast
 def test_friction_transform_is_undone_exactly():
     """The velocity split in the variables (u_f - beta u_s, u_s) with an exact (LU) solve inside
     is the exact inverse of the velocity block, as without the transform: the same Krylov counts
@@ -490,6 +494,7 @@ def test_step_after_a_failed_factorisation_factorises_again():
     assert difference <= 1e3 * np.finfo(float).eps * scale
 
 
+@pytest.mark.fast
 def test_failed_factorisation_names_the_mumps_error():
     """A MUMPS factorisation that runs out of memory (here a 1 MB limit, ICNTL(23)) stops
     Newton with MUMPS's own error code and meaning, and the last good state is kept."""

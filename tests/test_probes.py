@@ -7,6 +7,8 @@ from mpi4py import MPI
 
 from porodolfinx.probes import PointProbe
 
+pytestmark = pytest.mark.fast  # the whole module is in the quick selection (pytest -m fast)
+
 
 def test_probe_returns_each_point_once_on_every_rank():
     """A P1 function that is linear, f = 1 + 2x - 3y, is exact at any point, on the points of

@@ -12,6 +12,8 @@ from porodolfinx.reduced1d import PeriodicDerivative, output_times, solve_reduce
 
 from helpers import observed_orders
 
+pytestmark = pytest.mark.fast  # the whole module is in the quick selection (pytest -m fast)
+
 MODELS = ["compressible_matrix", "doubly_incompressible"]
 BASE = Config().replace(reduced=dict(derivative="spectral", integrator="DOP853", rtol=1e-10, atol=1e-12))
 # smooth, non-resonant travelling waves (see demos/paper_1d_figures.py)

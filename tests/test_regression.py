@@ -15,6 +15,8 @@ import pytest
 sys.path.insert(0, str(Path(__file__).parent / "data"))
 from regenerate import FEM_CASES, HERE, REDUCED_CASES, solve  # noqa: E402
 
+pytestmark = pytest.mark.fast  # the whole module is in the quick selection (pytest -m fast)
+
 RTOL = 1e-8
 
 

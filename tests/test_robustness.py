@@ -19,6 +19,8 @@ from porodolfinx.timestepping import SolverError, StateError, TimeStepper
 
 from helpers import assert_refused, clean_env, write_shared
 
+pytestmark = pytest.mark.fast  # the whole module is in the quick selection (pytest -m fast)
+
 NO_MARKERS_MSH = """$MeshFormat
 4.1 0 8
 $EndMeshFormat

@@ -40,6 +40,7 @@ def test_bdf2_second_order_against_the_reduced_solution(model, comm):
     assert np.all((orders > 1.8) & (orders < 2.3)), (errors, orders)
 
 
+@pytest.mark.fast
 @pytest.mark.parametrize("model", ["compressible_matrix", "doubly_incompressible"])
 def test_bdf2_conserves_the_total_momentum(model, comm):
     """Conservation form: the coefficients sum to zero and the first step is backward Euler, so
@@ -100,7 +101,7 @@ def test_bdf2_damps_the_stiff_modes_of_a_sudden_load():
 
 
 @pytest.mark.parametrize("kind, dim, cells, t_end, steps, amplitude", [
-    ("doubly_incompressible", 2, 6, 0.16, (8, 16, 32), 0.08),
+    pytest.param("doubly_incompressible", 2, 6, 0.16, (8, 16, 32), 0.08, marks=pytest.mark.fast),
     ("compressible_matrix", 2, 6, 0.16, (8, 16, 32), 0.04),
 ])
 def test_bdf2_manufactured_solution_second_order_in_dt(kind, dim, cells, t_end, steps, amplitude):

@@ -243,12 +243,18 @@ def test_quarter_3d_sponge_takes_a_step(tmp_path_factory):
     assert shrinkage[True] < 0.25 * shrinkage[False], shrinkage
 
 
+@pytest.mark.fast
 def test_zero_activation_stays_at_rest(tmp_path_factory):
+    """With the muscles off nothing moves: no energy, no expelled water, the sponge's volume kept to
+    round-off; the run's pictures are drawn all the same (the volume plot and the flow snapshots)."""
     from mpi4py import MPI
 
     path = MPI.COMM_WORLD.bcast(str(tmp_path_factory.mktemp("rest")) if MPI.COMM_WORLD.rank == 0 else None)
     quiet = COARSE.replace(protocol=dict(osculum_amplitude=0.0, wall_amplitude=0.0), time=dict(t_end=120.0))
-    s = run_sneeze(quiet, path, MPI.COMM_WORLD, progress=False, plots=False).series
+    result = run_sneeze(quiet, path, MPI.COMM_WORLD, progress=False, plots=True)
+    s = result.series
+    if MPI.COMM_WORLD.rank == 0:
+        assert any(str(f).endswith(".png") for f in result.files), result.files
     tiny = np.finfo(float).eps
     assert np.abs(s["E"]).max() <= tiny * 1e-6  # J; the deformed state has E ~ 1e-12 J
     assert np.abs(s["expelled_volume"]).max() <= tiny

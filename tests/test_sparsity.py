@@ -1,12 +1,16 @@
+
 """Matrices on the component blocks their forms couple (porodolfinx.sparsity), serial and on 2 ranks."""
 
 import numpy as np
+import pytest
 import ufl
 from dolfinx import fem, mesh
 from mpi4py import MPI
 from petsc4py import PETSc
 
 from helpers import cut_against_full
+
+pytestmark = pytest.mark.fast  # the whole module is in the quick selection (pytest -m fast)
 from porodolfinx.sparsity import component_of_dof, coupled_components
 
 COMM = MPI.COMM_WORLD

@@ -32,6 +32,7 @@ from dolfinx import fem, mesh
 
 from porodolfinx.config import Config
 from porodolfinx.forms import Fields
+from porodolfinx.muscle import LabelMuscle
 from porodolfinx.timestepping import TimeStepper
 
 MATERIAL = dict(g0=0.5, rho_f=1.0, rho_s0=1.0, K=1.0, alpha=1.0, beta=1.0, shear=0.5)
@@ -103,7 +104,7 @@ def simulate(kind: str, polarisation: str, d: int, comm, periods: float = 1.25, 
                            time=dict(t_end=steps * dt, dt=dt), output=dict(interval=steps * dt),
                            solver=dict(reuse_jacobian=True, atol=1e-10 * AMPLITUDE, rtol=1e-7))
     msh, periodic, pin = periodic_box(d, comm)
-    stepper = TimeStepper(cfg, msh, [periodic], pin_point=pin)
+    stepper = TimeStepper(cfg, msh, [periodic], pin_point=pin, muscle=LabelMuscle(cfg.muscle, cfg.domain, msh))
     kvec = WAVE_NUMBER[d]
     n_hat = kvec / np.linalg.norm(kvec)
     if polarisation == "longitudinal":

@@ -1,0 +1,253 @@
+"""Cryer's sphere: ``porodolfinx cryer CONFIG --output DIR``.
+
+A poroelastic sphere of radius a, drained at its surface, is loaded suddenly at t = 0+ by a
+uniform compressive surface traction S0. Undrained at first, its pore pressure is p0 = B S0
+throughout; the surface drains, the outer shell consolidates and squeezes the core, so the
+centre pressure first RISES above p0 (the Mandel-Cryer effect) before it decays. The reference
+is Cryer's series (:class:`porodolfinx.analytical.Cryer`).
+
+The model runs on the octant x, y, z >= 0 (geometry/sphere.py): the three cut planes are mirror
+planes (:class:`porodolfinx.boundary.Symmetry`), the surface is drained and loaded
+(:class:`porodolfinx.boundary.Loaded`, a sudden :class:`porodolfinx.boundary.Ramp`). Both models:
+the pore pressure is the multiplier mu (doubly incompressible) or the projected p = dV/dg
+(compressible matrix). The model has inertia; the default densities (1e-3) make its elastic
+waves about 1000 times faster than the consolidation, and BDF2 (the default scheme, L-stable)
+damps the waves the sudden load excites within the first steps.
+
+Its configuration (:class:`CryerConfig`) is the scenario's own root, passed to the time stepper
+as it is: ``[model]`` (as for ``run``, with quasi-static defaults), ``[sphere]`` (``radius``,
+``coordinates``), ``[load]`` (``traction``), ``[mesh]`` (``cells_per_radius``), ``[time]``
+(``dt``, ``t_end``, ``scheme``), ``[output]`` (``every``: steps between output rows, 1 by
+default), ``[fem]`` and ``[solver]``. ``timeseries.csv`` holds ``t``, ``centre_pressure`` (at the
+scheme's multiplier time: the step end with BDF2) and ``surface_displacement`` (radial, outward
+positive), besides the stepper's diagnostics.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+from dolfinx import fem
+from mpi4py import MPI
+
+from .boundary import Boundary, Loaded, Ramp, Symmetry
+from .config import (FemConfig, ModelConfig, SectionedConfig, SolverConfig, TIME_SCHEMES, _require, _require_choice,
+                     _require_finite, require_multiple_of_dt)
+from .diagnostics import StateValue, integral
+from .driver import Driver
+from .exports import VertexFields
+from .forms import Fields
+from .layout import LAYOUT
+from .scenario import Scenario, Schedule
+from .timestepping import TimeStepper
+
+COORDINATES = ("cartesian",)
+
+
+# -- configuration -------------------------------------------------------------------------
+@dataclasses.dataclass(frozen=True)
+class CryerModelSection(ModelConfig):
+    """``[model]`` as for ``run`` (:class:`porodolfinx.config.ModelConfig`), with quasi-static
+    defaults: friction K = 10 and densities 1e-3, so that the elastic wave time a sqrt(rho / M_oed)
+    is about 1e-3 of the consolidation time a^2 / c; the doubly incompressible model."""
+
+    kind: str = "doubly_incompressible"
+    K: float = 10.0
+    rho_f: float = 1e-3
+    rho_s0: float = 1e-3
+
+
+@dataclasses.dataclass(frozen=True)
+class SphereSection:
+    """The sphere: ``radius`` (units of the model's lengths) and the coordinate system:
+    "cartesian" (the 3D octant)."""
+
+    radius: float = 1.0
+    coordinates: str = "cartesian"
+
+    def __post_init__(self):
+        _require_finite("sphere", self)
+        _require(self.radius > 0.0, "sphere", "radius", self.radius, "must be > 0")
+        _require_choice("sphere", "coordinates", self.coordinates, COORDINATES)
+
+
+@dataclasses.dataclass(frozen=True)
+class SphereLoadSection:
+    """``traction``: the compressive surface traction S0 (units of the elastic modulus; positive:
+    compression), applied at t = 0+. Small (the reference is linear): 1e-3 by default."""
+
+    traction: float = 1e-3
+
+    def __post_init__(self):
+        _require_finite("load", self)
+        _require(self.traction != 0.0, "load", "traction", self.traction, "must be nonzero")
+
+
+@dataclasses.dataclass(frozen=True)
+class SphereMeshSection:
+    """``cells_per_radius``: the mesh size is radius / cells_per_radius."""
+
+    cells_per_radius: int = 8
+
+    def __post_init__(self):
+        _require(isinstance(self.cells_per_radius, int) and 2 <= self.cells_per_radius <= 64, "mesh",
+                 "cells_per_radius", self.cells_per_radius, "must be an integer from 2 to 64")
+
+
+@dataclasses.dataclass(frozen=True)
+class CryerTimeSection:
+    """``dt`` and ``t_end`` (the model's time unit; t_end a whole number of steps), the scheme
+    ("bdf2", L-stable, damps the waves of the sudden load; or "midpoint"), ``substep_levels``
+    (as for ``run``). The defaults, 0.12 and 12, are 0.005 and 0.5 of a^2 / c for the default model."""
+
+    dt: float = 0.12
+    t_end: float = 12.0
+    scheme: str = "bdf2"
+    substep_levels: int = 3
+
+    def __post_init__(self):
+        _require_finite("time", self)
+        _require_choice("time", "scheme", self.scheme, TIME_SCHEMES)
+        _require(self.dt > 0.0, "time", "dt", self.dt, "must be > 0")
+        _require(self.t_end >= self.dt, "time", "t_end", self.t_end, f"must be >= dt = {self.dt!r}")
+        require_multiple_of_dt("time", "t_end", self.t_end, self.dt)
+        _require(isinstance(self.substep_levels, int) and 0 <= self.substep_levels <= 10, "time", "substep_levels",
+                 self.substep_levels, "must be an integer from 0 to 10")
+
+
+@dataclasses.dataclass(frozen=True)
+class CryerOutputSection:
+    """``every``: steps between output rows (1: every step); ``checkpoint_every``: steps between
+    checkpoints (0: only when the run stops early)."""
+
+    every: int = 1
+    checkpoint_every: int = 0
+
+    def __post_init__(self):
+        _require(isinstance(self.every, int) and self.every >= 1, "output", "every", self.every,
+                 "must be an integer >= 1")
+        _require(self.checkpoint_every >= 0, "output", "checkpoint_every", self.checkpoint_every,
+                 "must be an integer >= 0 (0: only when the run stops early)")
+
+
+@dataclasses.dataclass(frozen=True)
+class CryerSolverSection(SolverConfig):
+    """``[solver]`` as for ``run``, keeping the Jacobian across steps by default (the problem is
+    linear to the load's 1e-3)."""
+
+    reuse_jacobian: bool = True
+
+
+@dataclasses.dataclass(frozen=True)
+class CryerConfig(SectionedConfig):
+    """The configuration of ``porodolfinx cryer``."""
+
+    model: CryerModelSection = CryerModelSection()
+    sphere: SphereSection = SphereSection()
+    load: SphereLoadSection = SphereLoadSection()
+    mesh: SphereMeshSection = SphereMeshSection()
+    time: CryerTimeSection = CryerTimeSection()
+    output: CryerOutputSection = CryerOutputSection()
+    fem: FemConfig = FemConfig()
+    solver: CryerSolverSection = CryerSolverSection()
+
+    def __post_init__(self):
+        _require(self.model.K > 0.0 or self.model.friction != "constant", "model", "K", self.model.K,
+                 "must be > 0 for Cryer's consolidation")
+        _require(self.model.kind == "doubly_incompressible" or self.model.beta > 0.0, "model", "beta",
+                 self.model.beta, "must be > 0 in the compressible matrix (it is the Biot modulus)")
+
+    @property
+    def steps(self) -> int:
+        return int(round(self.time.t_end / self.time.dt))
+
+
+def load_cryer_config(path) -> CryerConfig:
+    from .config import load_config
+
+    return load_config(path, CryerConfig)
+
+
+def cryer_reference(cfg: CryerConfig):
+    """Cryer's series for the configured model (:class:`porodolfinx.analytical.Cryer`)."""
+    from .analytical import Cryer, biot_parameters
+
+    return Cryer(biot_parameters(cfg.model, 3), cfg.sphere.radius, cfg.load.traction)
+
+
+# -- the scenario ----------------------------------------------------------------------------
+class CryerSphere(Scenario):
+    """Cryer's sphere (the module docstring)."""
+
+    command = "cryer"
+    restart_may_differ = (("time", "t_end"),)
+
+    def __init__(self, cfg: CryerConfig):
+        super().__init__(cfg)
+        self.label = f"cryer {cfg.model.kind}"
+
+    def schedule(self) -> Schedule:
+        t = self.cfg.time
+        return Schedule(dt=t.dt, t_end=t.t_end, steps=self.cfg.steps, output_every=self.cfg.output.every,
+                        checkpoint_every=self.cfg.output.checkpoint_every)
+
+    def build(self, comm):
+        from geometry.sphere import build_sphere_octant
+
+        cfg = self.cfg
+        self.say("meshing the octant")
+        sphere = build_sphere_octant(comm, cfg.sphere.radius, cfg.mesh.cells_per_radius, dim=3)
+        msh = self.msh = sphere.msh
+        self.boundary = Boundary(msh, sphere.facet_tags, sphere.markers.facet_names(),
+                                 [Symmetry("symmetry"), Loaded("surface", traction=cfg.load.traction, course=Ramp(0.0))])
+        self.stepper = TimeStepper(cfg, msh, boundary=self.boundary)
+        self._surface = fem.form(self.boundary.settlement_form(self.stepper.w, "surface"))
+        self._centre = self._centre_dof(comm)
+        return self.stepper
+
+    def _centre_dof(self, comm):
+        """The owned dof of the pore pressure at the centre (a vertex of the mesh), on its rank."""
+        st = self.stepper
+        lam = LAYOUT.multiplier
+        space, dofs = st.collapsed[lam]
+        owned = st.W.dofmap.index_map.size_local * st.W.dofmap.index_map_bs
+        points = space.tabulate_dof_coordinates()
+        at_centre = np.flatnonzero(np.linalg.norm(points, axis=1) <= 1e-10 * self.cfg.sphere.radius)
+        local = [int(np.asarray(dofs)[i]) for i in at_centre if np.asarray(dofs)[i] < owned]
+        if comm.allreduce(len(local), op=MPI.SUM) != 1:
+            raise RuntimeError("Cryer: the centre is not one vertex of the mesh")
+        return local[0] if local else None
+
+    def centre_pressure(self, stepper) -> float:
+        value = float(stepper.w.x.array[self._centre]) if self._centre is not None else 0.0
+        return stepper.comm.allreduce(value, op=MPI.SUM)
+
+    def state_values(self):
+        return [StateValue("centre_pressure", self.centre_pressure),
+                StateValue("surface_displacement", lambda st: -integral(self._surface)(st))]
+
+    def exports(self, outdir):
+        if outdir is None:
+            return []
+        f = Fields.of(self.stepper.w)
+        return [VertexFields(self.msh, outdir, "cryer", {"pore_pressure": f.lam, "displacement": -f.xi})]
+
+    def describe(self) -> str:
+        ref = cryer_reference(self.cfg)
+        a2c = self.cfg.sphere.radius ** 2 / ref.consolidation
+        return (f"Cryer's sphere (octant), {self.cfg.model.kind}, {self.cfg.mesh.cells_per_radius} cells per radius, "
+                f"dt = {self.cfg.time.dt / a2c:.3g} a^2/c, up to c t/a^2 = {self.cfg.time.t_end / a2c:.3g}")
+
+    def finish(self, outdir: Path, series: dict) -> list[Path]:
+        from .verification import cryer_plot
+
+        return [cryer_plot(self.cfg, series, Path(outdir) / "cryer.png")]
+
+
+def run_cryer(cfg: CryerConfig, outdir=None, comm: MPI.Comm = MPI.COMM_WORLD, progress: bool = True,
+              restart=None, stop=None, stop_after_steps: int | None = None):
+    """Run :class:`CryerSphere` (the driver's :class:`porodolfinx.driver.RunResult`)."""
+    return Driver(CryerSphere(cfg), comm, outdir=outdir, progress=progress, restart=restart, stop=stop,
+                  stop_after_steps=stop_after_steps).run()
