@@ -74,7 +74,7 @@ def profile(level: int, degree: int, comm) -> dict:
         "P, cut pattern": best(lambda: st._assemble_matrix(block.P_form, block.P)),
         "screened, full pattern": best(lambda: st._assemble_matrix(block.screened_form, full_screened)),
         "screened, cut pattern": best(lambda: st._assemble_matrix(block.screened_form, block.screened_full)),
-        "residual": best(st._assemble_residual),
+        "residual": best(st.assemble_residual),
     }
     nonzeros = {name: int(matrix.getInfo()["nz_used"])  # getInfo sums over the ranks itself
                 for name, matrix in (("J, full", full_J), ("J, cut", st.A), ("P, cut", block.P),

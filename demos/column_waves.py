@@ -12,7 +12,7 @@
 # the load launches a compression wave that runs down, reflects at the fixed bottom (where the
 # strain doubles) and comes back, damped by the friction.
 #
-# ## Equations (DESIGN.md section 3)
+# ## Equations (docs/formulation.md, section 3)
 # Linearised, doubly incompressible: the telegraph equation
 # $m\,\xi_{tt} + (K/g_0)\,\xi_t - g_0\alpha\,\xi_{xx} = 0$, $m = g_0\rho_s^0 + (1-g_0)^2\rho_f$,
 # wave speed $\sqrt{g_0\alpha/m}$. Compressible matrix: Biot's two coupled fields (a fast and a
@@ -20,7 +20,7 @@
 #
 # ## Weak form
 # The model's full nonlinear form (implicit midpoint), with the top's load and drainage terms
-# (porodolfinx.faces).
+# (porodolfinx.boundary, porodolfinx.column).
 #
 # ## Reference (porodolfinx.analytical.Telegraph)
 # Modal series sin((n + 1/2) pi x / L) after lifting the static strain, each mode's ODE

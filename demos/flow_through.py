@@ -15,7 +15,7 @@
 # porosity falls downstream, the friction rises (strongly so for Kozeny-Carman) and the flux
 # falls below Darcy's.
 #
-# ## Equations (DESIGN.md section 2)
+# ## Equations (docs/formulation.md, section 2)
 # Steady: $g\,\partial_x p = -K(g)\,u_f$ (fluid, $u_s = 0$), $\partial_x(\sigma_e - \mu) = 0$
 # (doubly incompressible; the compressible matrix: $\partial_x \sigma_e = 0$), $g u_f = q$.
 #

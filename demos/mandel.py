@@ -14,8 +14,8 @@
 # above its initial value before it decays (the Mandel-Cryer effect), which no 1D
 # (Terzaghi) theory shows.
 #
-# ## Equations and faces (porodolfinx.faces)
-# The model's full equations (DESIGN.md section 2) on the quarter [0, a] x [0, b]: symmetry
+# ## Equations and faces (porodolfinx.boundary, porodolfinx.column)
+# The model's full equations (docs/formulation.md, section 2) on the quarter [0, a] x [0, b]: symmetry
 # (free slip) at x = 0 and y = 0, drained traction-free side x = a, the plate at y = b:
 # $u_s\cdot n = u_f\cdot n = V(t)$ for one unknown $V$ (a dolfinx_mpc constraint), total normal
 # force $\int (\sigma_e n - \mu n)\cdot n\,ds = -F f(t)$. In 3D the slab [0, a] x [0, b] x [0, b]

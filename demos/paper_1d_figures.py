@@ -22,7 +22,7 @@
 #
 # with $\sigma_e = -\tfrac\alpha2 (X_x^2 - 1) - \tfrac\beta2 (Q^2 - 1)$,
 # $p = \beta (Q - 1)$, $Q = g_0 Y_x + (1-g_0) X_x$ (the pressure with the paper's
-# erratum corrected, see DESIGN.md). The doubly incompressible model
+# erratum corrected, see docs/formulation.md, section 2). The doubly incompressible model
 # (`PDE_XY_2_incompressible`) adds the multiplier $\mu$ of
 # $(1-g_0)X_t + g_0 Y_t = C(t)$, so that $D = (1-g_0)X + g_0 Y - x$ depends on $t$ only.
 # The muscle stress is a function of the solid label: the pulse

@@ -13,7 +13,7 @@
 # `fig:momenta_incompressible`): the momenta M_s and M_f become non-zero while the total
 # M = M_s + M_f stays zero.
 #
-# ## Equations (Eulerian, fixed mesh; DESIGN.md section 2)
+# ## Equations (Eulerian, fixed mesh; docs/formulation.md, section 2)
 # $$ \partial_t(\rho_f g u_f) + \partial_x(\rho_f g u_f^2) = -g\,\partial_x(p + \mu) + K(u_s - u_f), $$
 # $$ \partial_t(\rho_s u_s) + \partial_x(\rho_s u_s^2) = g\,\partial_x p - (1-g)\,\partial_x\mu
 #    + \partial_x(\sigma_e + \bar s) + K(u_f - u_s), $$

@@ -15,7 +15,7 @@
 # against it, the ostia close, and a contraction wave runs up the wall from the base towards the
 # osculum while the osculum reopens: the water leaves through the osculum. Then everything relaxes.
 #
-# Model (doubly incompressible, DESIGN.md sections 2 and 5), on the fixed bath box B, for
+# Model (doubly incompressible, docs/formulation.md, sections 2 and 5), on the fixed bath box B, for
 # the solid label X = x + xi, velocities u_f, u_s and the multiplier mu:
 #
 # $$ d_t(\rho_f g u_f) + \nabla\cdot(\rho_f g u_f\otimes u_f) = -g\nabla\mu + \nabla\cdot(2\mu_f g\,\varepsilon(u_f)) + K(X,g,t)(u_s-u_f) + f_p $$

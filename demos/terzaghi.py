@@ -13,7 +13,7 @@
 # water cannot leave at once: the load goes into the pore pressure (Skempton's B of it), which
 # then diffuses out through the top while the column settles.
 #
-# ## Equations (Eulerian, fixed mesh; DESIGN.md section 2; faces: porodolfinx.faces)
+# ## Equations (Eulerian, fixed mesh; docs/formulation.md, section 2; faces: porodolfinx.boundary, porodolfinx.column)
 # Doubly incompressible: $\rho_f g\,\dot u_f = -g\,\partial_x\mu + K(u_s - u_f)$,
 # $\rho_s \dot u_s = -(1-g)\,\partial_x\mu + \partial_x\sigma_e + K(u_f - u_s)$,
 # $\partial_x(g u_f + (1-g) u_s) = 0$; the compressible matrix has $p = \partial V/\partial g$ in

@@ -14,11 +14,11 @@ scipy only, none of the FEniCSx code. All are for small strain (the linearised m
   bottom (Terzaghi 1923; Biot 1941; Wang, Theory of Linear Poroelasticity, 2000, section 6.2):
   (1/M + 1/M_oed) p_t = k p_xx + T'(t)/M_oed, so c_v = k / (1/M + 1/M_oed) and the undrained
   pore pressure is B T with B = (1/M_oed) / (1/M + 1/M_oed). Doubly incompressible:
-  c_v = g0^2 M_oed / K (DESIGN.md section 3), B = 1.
+  c_v = g0^2 M_oed / K (docs/formulation.md, section 3), B = 1.
 * :class:`Mandel`: a rectangle squeezed between rigid frictionless plates, drained at its free
   sides (Mandel 1953; the form of Cheng & Detournay 1988, Int. J. Numer. Anal. Meth. Geomech.
   12:551, and Abousleiman et al. 1996, Geotechnique 46:187), plane strain.
-* :class:`Telegraph`: the column's linear dynamic response with inertia (DESIGN.md section 3:
+* :class:`Telegraph`: the column's linear dynamic response with inertia (docs/formulation.md, section 3:
   m xi_tt + (K/g0) xi_t - g0 alpha xi_xx = 0), and for the compressible matrix Biot's
   two-field system, by modal series integrated in time.
 * :func:`steady_flow`: steady flow through a layer held by a permeable support, the

@@ -47,24 +47,6 @@ def _write_npz(path: Path, **arrays) -> None:
             np.savez(f, **arrays)
 
 
-def _dof_keys(stepper) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(local indices, integer keys (4 * field position + component), coordinates) of the owned dofs."""
-    W = stepper.W
-    owned = W.dofmap.index_map.size_local * W.dofmap.index_map_bs
-    dim = stepper.msh.geometry.dim
-    indices, keys, coords = [], [], []
-    # scalar pieces: a blocked sub-space cannot tabulate
-    for field, c, component in MIXED_LAYOUT.scalar_subspaces(W):
-        c = c or 0
-        space, dofs = component.collapse()
-        dofs = np.asarray(dofs)
-        keep = dofs < owned
-        indices.append(dofs[keep])
-        keys.append(np.full(int(keep.sum()), 4 * MIXED_LAYOUT.index(field) + c, dtype=np.int64))
-        coords.append(space.tabulate_dof_coordinates()[keep, :dim])
-    return np.concatenate(indices), np.concatenate(keys), np.concatenate(coords)
-
-
 def match_dofs(saved_keys: np.ndarray, saved_coords: np.ndarray, keys: np.ndarray,
                coords: np.ndarray) -> np.ndarray:
     """For each dof (key, coordinates), the index of the saved dof with the same key at the
@@ -93,22 +75,21 @@ def match_dofs(saved_keys: np.ndarray, saved_coords: np.ndarray, keys: np.ndarra
 
 
 def write_checkpoint(outdir, stepper, config_text: str, driver_arrays: dict, driver_scalars: dict) -> Path:
-    """Collective. ``driver_arrays`` (rank 0's numpy outputs) and ``driver_scalars`` (JSON-able)."""
+    """Collective; reads of ``stepper`` its ``comm`` and ``state_record()``. ``driver_arrays`` (rank 0's numpy outputs) and ``driver_scalars`` (JSON-able)."""
     comm = stepper.comm
     directory = Path(outdir) / SUBDIR
-    step = stepper.step_index
-    indices, keys, coords = _dof_keys(stepper)
-    history, history_dt = stepper.history if stepper.history is not None else (np.zeros_like(stepper.w.x.array), 0.0)
-    gathered = comm.gather((keys, coords, stepper.w.x.array[indices].copy(), history[indices].copy()), root=0)
+    record = stepper.state_record()
+    step = record["step"]
+    gathered = comm.gather(tuple(record[key] for key in ("keys", "coords", "values", "history")), root=0)
     if comm.rank == 0:
         directory.mkdir(parents=True, exist_ok=True)
         keys, coords, values, history = (np.concatenate(part) for part in zip(*gathered))
         state, driver = _files(directory, step)
-        _write_npz(state, keys=keys, coords=coords, values=values, history=history, history_dt=history_dt,
-                   t=stepper.t, step=step)
+        _write_npz(state, keys=keys, coords=coords, values=values, history=history, history_dt=record["history_dt"],
+                   t=record["t"], step=step)
         _write_npz(driver, **driver_arrays)
-        meta = dict(layout=LAYOUT, fields=list(MIXED_LAYOUT.names), step=step, t=stepper.t, dt=float(stepper.dt.value), ranks=comm.size,
-                    global_size=stepper.w.vector.getSize(), config=config_text, driver=driver_scalars)
+        meta = dict(layout=LAYOUT, fields=list(MIXED_LAYOUT.names), step=step, t=record["t"], dt=record["dt"],
+                    ranks=comm.size, global_size=record["global_size"], config=config_text, driver=driver_scalars)
         with atomic_path(directory / META) as tmp:
             tmp.write_text(json.dumps(meta, indent=1))
         for old in directory.glob("*.npz"):
@@ -197,33 +178,26 @@ def check_same_config(meta: dict, config_text: str, restart, may_differ: tuple =
 
 
 def restore_checkpoint(outdir, stepper, meta: dict) -> dict:
-    """Load the state into ``stepper``; returns rank 0's driver arrays (empty elsewhere)."""
+    """Load the state into ``stepper`` (its ``comm``, ``global_size``, ``dof_keys()`` and
+    ``load_state()``); returns rank 0's driver arrays (empty elsewhere)."""
     comm = stepper.comm
     directory = Path(outdir) / SUBDIR
-    if stepper.w.vector.getSize() != meta["global_size"]:
+    if stepper.global_size != meta["global_size"]:
         raise CheckpointError(f"--restart {outdir}: the checkpoint has {meta['global_size']} unknowns, this "
-                              f"configuration {stepper.w.vector.getSize()}")
+                              f"configuration {stepper.global_size}")
     saved = None
     if comm.rank == 0:
         with np.load(_files(directory, meta["step"])[0]) as data:
             saved = (data["keys"], data["coords"], data["values"], data["history"], float(data["history_dt"]))
     saved_keys, saved_coords, saved_values, saved_history, history_dt = comm.bcast(saved, root=0)
-    indices, keys, coords = _dof_keys(stepper)
+    _, keys, coords = stepper.dof_keys()
     where = match_dofs(saved_keys, saved_coords, keys, coords)
     unmatched = comm.allreduce(int(np.count_nonzero(where < 0)))
     if unmatched:
         raise CheckpointError(f"--restart {outdir}: the checkpoint's dofs do not match this mesh ({unmatched} of "
                               f"{meta['global_size']} dofs have none at their place)")
-    stepper.history = None
-    if history_dt > 0.0:
-        stepper.w.x.array[indices] = saved_history[where]
-        stepper.impose_constraints()
-        stepper.history = (stepper.w.x.array.copy(), history_dt)
-    stepper.w.x.array[indices] = saved_values[where]
-    stepper.impose_constraints()
-    stepper.t, stepper.step_index = float(meta["t"]), int(meta["step"])
-    stepper.set_dt(float(meta["dt"]))
-    stepper.align_loads_time()
+    stepper.load_state(saved_values[where], saved_history[where], history_dt, float(meta["t"]), int(meta["step"]),
+                       float(meta["dt"]))
     arrays = {}
     if comm.rank == 0:
         with np.load(_files(directory, meta["step"])[1]) as data:

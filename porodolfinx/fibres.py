@@ -3,7 +3,7 @@
 A fibre is a curve of the reference configuration (a straight tract or a ring). At a
 label X its activation weight is exp(-d(X)^2 / width^2), d the distance to the curve,
 and its reference direction a0(X) the curve's unit tangent at the nearest point. The
-active stress (DESIGN.md section 4) sums over fibres:
+active stress (docs/formulation.md, section 4) sums over fibres:
 
     s = sum_i T_i(t) c_i(t, X) w_i(X) a_i (x) a_i,   a_i = F a0_i / |F a0_i|,  F = (grad X)^-1
 

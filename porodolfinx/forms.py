@@ -1,4 +1,4 @@
-"""Weak forms of both models on a fixed Eulerian mesh, any dimension (DESIGN.md section 2).
+"""Weak forms of both models on a fixed Eulerian mesh, any dimension (docs/formulation.md, section 2).
 
 Unknowns (one mixed function, declared once in :mod:`porodolfinx.layout`): solid label
 displacement xi (X = x + xi), fluid label displacement phi (Y = x + phi), fluid and solid

@@ -1,7 +1,7 @@
 """Darcy friction laws: F_f = -F_s = K(g) (u_s - u_f) (`Darcy_law`).
 
 K is a friction coefficient (force per volume per relative velocity), not a
-permeability: K = mu_f g^2 / k(g) for a permeability k(g) (DESIGN.md section 5).
+permeability: K = mu_f g^2 / k(g) for a permeability k(g) (docs/formulation.md, section 5).
 """
 
 from __future__ import annotations

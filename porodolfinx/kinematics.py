@@ -1,7 +1,7 @@
 """Kinematics from the solid's back-to-labels map, as UFL expressions (any dimension).
 
 On the fixed Eulerian mesh the solid is tracked by its label X(t, x) = x + xi(t, x)
-(DESIGN.md section 1, paper `evolution_X`). Everything material follows from grad X:
+(docs/formulation.md, section 1, paper `evolution_X`). Everything material follows from grad X:
 
     H = grad X = I + grad xi          (inverse deformation gradient)
     F = H^-1,  b = F F^T              (Finger tensor, `b_def`)

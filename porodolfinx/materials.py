@@ -1,7 +1,7 @@
 """Reference material fields of the matrix as functions of the solid label X.
 
 Every material datum is attached to solid particles, so it is evaluated at the label,
-f0(X(t, x)) (DESIGN.md section 1): the reference porosity g0, the matrix density per
+f0(X(t, x)) (docs/formulation.md, section 1): the reference porosity g0, the matrix density per
 reference mixture volume rho_s0 (`rho_s_int`) and a stiffness factor that scales the
 potential V. Periodic runs use uniform fields; a sponge in its water bath blends body and
 bath values with a smooth indicator of the body in label space.

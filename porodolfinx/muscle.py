@@ -72,7 +72,7 @@ def muscle_stress_1d(cfg: MuscleConfig, L: float):
 
 
 def fibre_stress(tension, reference_direction, solid):
-    """Active stress s = T a (x) a along the pushed-forward fibre (DESIGN.md section 4).
+    """Active stress s = T a (x) a along the pushed-forward fibre (docs/formulation.md, section 4).
 
     a = F a0 / |F a0| with F = (grad X)^-1; ``tension`` T(t, X) > 0 contracts,
     ``reference_direction`` a0(X) is a unit vector field of the labels, and ``solid`` a

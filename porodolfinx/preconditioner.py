@@ -1,4 +1,4 @@
-"""Block preconditioner of the Newton systems (DESIGN.md section 6), built on PCFIELDSPLIT.
+"""Block preconditioner of the Newton systems (docs/formulation.md, section 6), built on PCFIELDSPLIT.
 
 The Jacobian of one step has the fields labels L = (xi, phi),
 velocities U = (u_f, u_s) and the multiplier (mu, or the projected pressure p). The
@@ -85,6 +85,9 @@ with one AMG cycle per block 18-23 (benchmarks/preconditioner.md).
 """
 
 from __future__ import annotations
+
+import dataclasses
+from typing import Callable
 
 import dolfinx_mpc
 import numpy as np
@@ -411,37 +414,63 @@ class TransportedLabelVelocity:
         y.array[self.positions] = self.solid.array_r
 
 
-class BlockPreconditioner:
-    """The preconditioning matrix, index sets and sub-solvers of one :class:`TimeStepper`."""
+@dataclasses.dataclass(frozen=True)
+class BlockProblem:
+    """What the block preconditioner reads of the discretisation
+    (:meth:`porodolfinx.timestepping.TimeStepper.block_problem`): the model and scheme, the state
+    the scheme evaluates the step at, the Jacobian (UFL), the constrained space and the mixed space
+    it came from with its collapsed fields, the Dirichlet conditions, the constraint, the
+    communicator, the options prefix, and three helpers of the discretisation (the owned dofs of
+    named fields, the component pairs a form couples, the component of every dof)."""
 
-    def __init__(self, stepper):
-        self.stepper = stepper
-        model = stepper.model
+    model: object
+    scheme: object
+    evaluation_state: object
+    jacobian: object
+    space: object
+    mixed_space: object
+    collapsed: dict
+    bcs: list
+    mpc: object
+    comm: object
+    prefix: str
+    owned_dofs: Callable
+    coupled_blocks: Callable
+    component: np.ndarray
+
+
+class BlockPreconditioner:
+    """The preconditioning matrix, index sets and sub-solvers of one discretised step (``problem``,
+    a :class:`BlockProblem`)."""
+
+    def __init__(self, problem: BlockProblem):
+        self.problem = problem
+        model = problem.model
         self.doubly = model.doubly
         self.splits = SPLITS_DOUBLY if self.doubly else SPLITS_COMPRESSIBLE
-        mid = stepper.evaluation_state()
-        self.scheme = stepper.scheme
+        mid = problem.evaluation_state
+        self.scheme = problem.scheme
         schur = self._schur_coefficients(model, mid) if self.doubly else None
         # the velocity split in the transported-label variable (module docstring); read here, as
         # P's form depends on it: the command line's option, else on up to 2D
         self.label_transport = PETSc.Options().getBool(
-            stepper.cfg.solver.prefix + "newton_fieldsplit_velocity_label_transport", model.dim <= LABEL_TRANSPORT_MAX_DIM)
-        self.transform_forms = (self._velocity_transform_forms(model, stepper.w.function_space, mid)
+            problem.prefix + "newton_fieldsplit_velocity_label_transport", model.dim <= LABEL_TRANSPORT_MAX_DIM)
+        self.transform_forms = (self._velocity_transform_forms(model, problem.space, mid)
                                 if self.label_transport else None)
-        self.P_form = fem.form(self._preconditioner_form(model, stepper.jacobian, mid, schur))
-        self.screened_form = fem.form(self._screened_form(model, stepper.w.function_space, schur)) if self.doubly else None
+        self.P_form = fem.form(self._preconditioner_form(model, problem.jacobian, mid, schur))
+        self.screened_form = fem.form(self._screened_form(model, problem.space, schur)) if self.doubly else None
         self.viscous_form = None  # the lumped mass weighted by 1/w of the Schur's viscous part
         if self.doubly and schur[3] is not None:
-            q = Fields.of(ufl.TestFunction(stepper.w.function_space)).lam
+            q = Fields.of(ufl.TestFunction(problem.space)).lam
             self.viscous_form = fem.form(schur[3] * q * model.dx)
-        self.local_rows = {split: stepper.owned_dofs(FIELDS_OF_SPLIT[split]) for split in self.splits}
-        start = stepper.W.dofmap.index_map.local_range[0] * stepper.W.dofmap.index_map_bs
+        self.local_rows = {split: problem.owned_dofs(FIELDS_OF_SPLIT[split]) for split in self.splits}
+        start = problem.mixed_space.dofmap.index_map.local_range[0] * problem.mixed_space.dofmap.index_map_bs
         # owned global rows of each split, and of u_s for the velocity transform (sorted, as MPIAIJ
         # sub-matrices need)
-        self.index_sets = {split: PETSc.IS().createGeneral((rows + start).astype(PETSc.IntType), comm=stepper.comm)
+        self.index_sets = {split: PETSc.IS().createGeneral((rows + start).astype(PETSc.IntType), comm=problem.comm)
                            for split, rows in self.local_rows.items()}
-        self.is_solid_velocity = PETSc.IS().createGeneral((stepper.owned_dofs(("u_s",)) + start).astype(PETSc.IntType),
-                                                          comm=stepper.comm)
+        self.is_solid_velocity = PETSc.IS().createGeneral((problem.owned_dofs(("u_s",)) + start).astype(PETSc.IntType),
+                                                          comm=problem.comm)
         self.failure = ""  # set by an inner solve that failed
         self.split_solvers = {}  # name -> KSP, once configure() has defined the splits
 
@@ -534,24 +563,24 @@ class BlockPreconditioner:
         sparsity ``pattern`` (:class:`porodolfinx.sparsity.CutPattern`) cut to the component
         blocks their forms couple; the stepper assembles them (:meth:`assemble`) with the
         first Jacobian."""
-        stepper = self.stepper
-        self.P = pattern.matrix(stepper.coupled_blocks(self.P_form), stepper.component)
+        problem = self.problem
+        self.P = pattern.matrix(problem.coupled_blocks(self.P_form), problem.component)
         self.screened_full = self.screened = self.viscous = None
         self.transform_full = self.transform = None  # (B, M) on W, and on the u_s rows
         if self.transform_forms is not None:
             is_us = self.is_solid_velocity
-            self.transform_full = [pattern.matrix(stepper.coupled_blocks(form), stepper.component)
+            self.transform_full = [pattern.matrix(problem.coupled_blocks(form), problem.component)
                                    for form in self.transform_forms]
             self.transform = [full.createSubMatrix(is_us, is_us) for full in self.transform_full]
             self.mass_assembled = False
         if self.doubly:
-            self.screened_full = pattern.matrix(stepper.coupled_blocks(self.screened_form), stepper.component)
+            self.screened_full = pattern.matrix(problem.coupled_blocks(self.screened_form), problem.component)
             is_mu = self.index_sets["mu"]
             self.screened = self.screened_full.createSubMatrix(is_mu, is_mu)
             if self.viscous_form is not None:
                 self.viscous = self.screened.createVecLeft()
                 # the mu rows the viscous part acts on: not Dirichlet (the bcs are fixed for the run)
-                fixed = dirichlet_dofs(self.stepper.bcs)
+                fixed = dirichlet_dofs(self.problem.bcs)
                 self.viscous_rows = ~np.isin(self.local_rows["mu"], fixed)
         return self.P
 
@@ -574,8 +603,8 @@ class BlockPreconditioner:
     def _assemble_viscous(self) -> None:
         """The Schur's viscous part w M_L^-1 (M_L the row-sum lumped mass) on the mu split's rows,
         zero on constrained and Dirichlet rows (there the Laplacian part's identity acts alone)."""
-        stepper = self.stepper
-        lumped = dolfinx_mpc.assemble_vector(self.viscous_form, stepper.mpc)
+        problem = self.problem
+        lumped = dolfinx_mpc.assemble_vector(self.viscous_form, problem.mpc)
         lumped.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
         rows = self.local_rows["mu"]
         weights = lumped.array_r[rows]
@@ -599,15 +628,15 @@ class BlockPreconditioner:
         if not user_set(prefix + "fieldsplit_velocity_pc_type"):
             sub = subs["velocity"].getPC()
             sub.setType("python")
-            row_order, column_map = self._nodal_velocity_order(self.stepper)
+            row_order, column_map = self._nodal_velocity_order(self.problem)
             transform = PETSc.Options().getBool(prefix + "fieldsplit_velocity_friction_transform", False)
-            nodal = NodalVelocity(row_order, column_map, 2 * self.stepper.msh.geometry.dim,
-                                  prefix + "fieldsplit_velocity_nodal_", self.stepper.comm, self,
+            nodal = NodalVelocity(row_order, column_map, 2 * self.problem.model.dim,
+                                  prefix + "fieldsplit_velocity_nodal_", self.problem.comm, self,
                                   friction_transform=transform)
             if PETSc.Options().getBool(prefix + "fieldsplit_velocity_translations", not self._velocity_anchored()):
-                nodal = TranslationCorrection(nodal, self._translation_positions(), self.stepper.comm)
+                nodal = TranslationCorrection(nodal, self._translation_positions(), self.problem.comm)
             if self.transform is not None:
-                positions = np.searchsorted(self.local_rows["velocity"], self.stepper.owned_dofs(("u_s",)))
+                positions = np.searchsorted(self.local_rows["velocity"], self.problem.owned_dofs(("u_s",)))
                 nodal = TransportedLabelVelocity(nodal, self.transform, positions,
                                                  prefix + "fieldsplit_velocity_mass_", self)
             sub.setPythonContext(nodal)
@@ -615,19 +644,19 @@ class BlockPreconditioner:
     def _velocity_anchored(self) -> bool:
         """Whether a Dirichlet condition holds a velocity dof anywhere (the walled box, the
         sneeze): then no translation of the phases is left to their inertia alone."""
-        local = bool(np.isin(dirichlet_dofs(self.stepper.bcs), self.local_rows["velocity"]).any())
-        return self.stepper.comm.allreduce(local, op=MPI.LOR)
+        local = bool(np.isin(dirichlet_dofs(self.problem.bcs), self.local_rows["velocity"]).any())
+        return self.problem.comm.allreduce(local, op=MPI.LOR)
 
     def _translation_positions(self) -> list[np.ndarray]:
         """Local positions, in the velocity split, of the owned dofs of each component of u_f
         and of u_s, without the constrained (periodic images) and Dirichlet ones, whose rows
         of P are the identity's."""
-        stepper = self.stepper
-        owned = stepper.W.dofmap.index_map.size_local * stepper.W.dofmap.index_map_bs
-        fixed = np.concatenate([np.asarray(stepper.mpc.slaves), dirichlet_dofs(stepper.bcs)])
+        problem = self.problem
+        owned = problem.mixed_space.dofmap.index_map.size_local * problem.mixed_space.dofmap.index_map_bs
+        fixed = np.concatenate([np.asarray(problem.mpc.slaves), dirichlet_dofs(problem.bcs)])
         columns = []
         for field in ("u_f", "u_s"):
-            space, dofs = stepper.collapsed[field]
+            space, dofs = problem.collapsed[field]
             nodal = np.asarray(dofs).reshape(-1, space.dofmap.index_map_bs)
             for component in nodal.T:
                 free = component[(component < owned) & ~np.isin(component, fixed)]
@@ -641,13 +670,13 @@ class BlockPreconditioner:
         for ksp in self.split_solvers.values():
             _check_inner(ksp, self)
 
-    def _nodal_velocity_order(self, stepper):
+    def _nodal_velocity_order(self, problem):
         """(row_order, column_map) of :class:`NodalVelocity`: u_f and u_s nodes paired by coordinates."""
-        owned = stepper.W.dofmap.index_map.size_local * stepper.W.dofmap.index_map_bs
+        owned = problem.mixed_space.dofmap.index_map.size_local * problem.mixed_space.dofmap.index_map_bs
         split_rows = self.local_rows["velocity"]
         nodes = []
         for field in ("u_f", "u_s"):
-            space, dofs = stepper.collapsed[field]
+            space, dofs = problem.collapsed[field]
             bs = space.dofmap.index_map_bs
             count = space.dofmap.index_map.size_local
             coordinates = np.round(space.tabulate_dof_coordinates()[:count], 10)
@@ -659,7 +688,7 @@ class BlockPreconditioner:
         row_order = np.searchsorted(split_rows, rows)
         new_of_old = np.empty_like(row_order)
         new_of_old[row_order] = np.arange(row_order.size)
-        comm = stepper.comm
+        comm = problem.comm
         sizes = comm.allgather(row_order.size)
         offset = sum(sizes[:comm.rank])
         column_map = np.concatenate(comm.allgather(new_of_old + offset))

@@ -18,7 +18,7 @@ doubly incompressible (`PDE_XY_2_incompressible`): the fluid equation gains
 With Q = g0 Y_x + (1-g0) X_x:
     sigma_e = -alpha/2 (X_x^2 - 1) - beta/2 (Q^2 - 1)                (`_sp_sigma_e_2`)
     p       = beta (Q - 1) = dV/dg at fixed b                         (`_sp_pressure_0`)
-The printed `_sp_pressure_1` carries a spurious factor g0 (erratum, DESIGN.md) and
+The printed `_sp_pressure_1` carries a spurious factor g0 (erratum, docs/formulation.md, section 2) and
 is not used.  In the doubly incompressible model Q = 1 identically, so the beta
 terms vanish and V reduces to `pot_incompressible`.
 

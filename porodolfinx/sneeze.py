@@ -1,6 +1,6 @@
 """The sponge sneeze scenario: a sponge in its water bath contracts its fibres and expels water.
 
-Physics (DESIGN.md section 5): doubly incompressible model on the fixed bath box;
+Physics (docs/formulation.md, section 5): doubly incompressible model on the fixed bath box;
 solid fraction of tissue in the body and a trace outside (:class:`BlendedMaterial`
 with the body indicator of :class:`geometry.sponge.SpongeGeometry` evaluated at the
 solid label), Kozeny-Carman friction (vanishing in free water), solid and water

@@ -1,6 +1,6 @@
 """The sneeze's derived quantities: volumes, fluxes and the seepage out of the body.
 
-Volume bookkeeping (DESIGN.md section 5). With both constituents incompressible and the
+Volume bookkeeping (docs/formulation.md, section 5). With both constituents incompressible and the
 solid kept in the box, the mixture flux through the open top integrates to zero: a sponge
 does not raise the water level, the water it expels fills the room its body gave up. The
 checks are therefore: the solid volume int (1-g) is conserved; the tissue volume

@@ -1,10 +1,18 @@
-"""Time stepping (implicit midpoint or BDF2, :mod:`porodolfinx.schemes`) with Newton's method
-(periodic meshes through dolfinx_mpc).
+"""Time stepping: the discretised step of one configured run, in three parts with one job each.
 
-dolfinx_mpc 0.5 has no NonlinearProblem, so Newton is written out: assemble the
-residual and Jacobian with the multi-point constraint, solve with a KSP configured under
-its own options prefix, ghost-update the increment before the back-substitution
-(a slave's master can be a ghost), and update.
+* :class:`TimeStepper`, the discretisation: the mixed space (:mod:`porodolfinx.layout`), the
+  constraints (periodic maps and the boundary's plate, through dolfinx_mpc) and Dirichlet
+  conditions, the state and a multistep scheme's history, the compiled residual and Jacobian of
+  the scheme (implicit midpoint or BDF2, :mod:`porodolfinx.schemes`), the diagnostics and the
+  state guards; it implements the Newton system (assemble the residual and the Jacobian on the
+  constrained pattern, solve, ghost-update the increment before the back-substitution: a
+  slave's master can be a ghost, and update);
+* :class:`porodolfinx.newton.NewtonSolver`, the nonlinear solve and its reuse policies;
+* :class:`porodolfinx.linear.LinearSolver`, the linear solve (MUMPS or the block preconditioner)
+  under its own options prefix.
+
+:func:`fixed_advance` and :func:`adaptive_advance` take whole steps (retried in substeps, or
+by step doubling) on top.
 """
 
 from __future__ import annotations
@@ -25,25 +33,15 @@ from .config import Config, require_multiple_of_dt
 from .diagnostics import StepIntegrals
 from .forms import Fields, PorousModel
 from .layout import LAYOUT
-from .preconditioner import BlockPreconditioner, InnerSolveError, block_options, reason_name
+from .linear import LinearSolveError, LinearSolver
+from .newton import NewtonError, NewtonReport, NewtonSolver
+from .preconditioner import BlockPreconditioner, BlockProblem
 from .parallel import root_print
 from .schemes import time_scheme
 from .sparsity import CutPattern, component_of_dof, constraint_closure, coupled_components, release_freed_memory
 
 START_STAGE = 2.0 - 2.0 ** 0.5  # gamma of the TR-BDF2 step that starts a multistep scheme
 MULTISTEP_MAX_GROWTH = 2.0  # dt / dt_prev of adaptive multistep steps (BDF2 is zero-stable below 2.414)
-PRECONDITIONER_REFRESH_GROWTH = 2.0  # a kept block preconditioner is rebuilt beyond this many times its fresh count
-ROUND_OFF_RESIDUAL = 1e-12  # below this, a stalled Newton residual counts as converged
-# a fresh Jacobian's update that multiplies the step's first residual by this has run away (a
-# runaway iterate's Jacobian can take MUMPS minutes to factorise before it fails)
-NEWTON_DIVERGENCE_GROWTH = 1e6
-INEXACT_NEWTON_FORCING = 1e-2  # a Krylov solve stopped at max_it this far below the Newton residual is used
-MUMPS_WORKSPACE_PERCENT = 200
-# MUMPS error codes (INFOG(1)) a Newton Jacobian can meet, from the MUMPS 5.5 users' guide
-MUMPS_ERRORS = {-8: "integer workspace too small", -9: "real workspace too small (ICNTL(14))",
-                -10: "numerically singular matrix", -11: "real workspace too small for the solve",
-                -13: "memory allocation failed", -19: "the memory limit ICNTL(23) is too small",
-                -20: "real workspace too small for the solve"}
 
 
 class SolverError(RuntimeError):
@@ -52,41 +50,6 @@ class SolverError(RuntimeError):
 
 class StateError(SolverError):
     """A step produced a state outside the model's range (J <= 0, g outside (0, 1), not finite)."""
-
-
-@dataclasses.dataclass
-class NewtonReport:
-    iterations: int
-    residual: float
-    linear_iterations: int
-
-
-def petsc_options(cfg: Config, dim: int) -> dict[str, str]:
-    """The PETSc options of the Newton linear solver (under ``[solver] prefix``) on a mesh of
-    dimension ``dim``."""
-    if cfg.solver.linear_solver == "mumps":
-        return {"ksp_type": "preonly", "pc_type": "lu", "pc_factor_mat_solver_type": "mumps"}
-    if cfg.solver.linear_solver == "block":
-        return block_options(cfg.solver.atol, dim, cfg.solver.linear_rtol)
-    return {}
-
-
-def mumps_failure(pc: PETSc.PC) -> str:
-    """Why a MUMPS factorisation failed ("" if ``pc`` is no MUMPS LU or did not fail)."""
-    if pc.getType() != "lu" or pc.getFactorSolverType() != "mumps":
-        return ""
-    factor = pc.getFactorMatrix()
-    code, detail = factor.getMumpsInfog(1), factor.getMumpsInfog(2)
-    if code >= 0:
-        return ""
-    meaning = MUMPS_ERRORS.get(code, "see the MUMPS users' guide")
-    text = f"; MUMPS INFOG(1) = {code}: {meaning}"
-    if code == -13:  # INFOG(2): the size it asked for, in entries, negative in millions
-        entries = -detail * 1e6 if detail < 0 else detail
-        text += f" (it asked for {entries:.3g} entries, {8 * entries / 1e9:.3g} GB of 8-byte reals)"
-    else:
-        text += f", INFOG(2) = {detail}"
-    return text
 
 
 def step_counts(cfg: Config) -> tuple[int, int]:
@@ -176,50 +139,43 @@ class TimeStepper:
         self.dx_vec = self.b.copy()
         self.block = None
         if cfg.solver.linear_solver == "block":
-            self.block = BlockPreconditioner(self)
+            self.block = BlockPreconditioner(self.block_problem())
             self.block.create_matrices(pattern)
         del pattern
         release_freed_memory()
-        self.ksp = PETSc.KSP().create(self.comm)
-        prefix = cfg.solver.prefix + "newton_"
-        self.ksp.setOptionsPrefix(prefix)
-        options = PETSc.Options()
-        defaults = {prefix + key: value for key, value in petsc_options(cfg, msh.geometry.dim).items()}
-        for key, value in defaults.items():
-            if not options.hasName(key):  # options given on the command line win
-                options.setValue(key, value)
-            else:
-                defaults[key] = None
-        self.ksp.setOperators(self.A, self.block.P if self.block else self.A)
-        self.ksp.setFromOptions()
-        self._krylov_tolerances = self.ksp.getTolerances()[:2]  # (rtol, atol) as configured
-        pc = self.ksp.getPC()
-        if self.block is not None and pc.getType() == "fieldsplit":
-            # set by the user: in the database, and not one of our defaults
-            self.block.configure(pc, prefix, lambda key: options.hasName(key) and defaults.get(key) is None)
-            self.ksp.setUp()
-            self.ksp.setUpOnBlocks()  # the sub-solvers read their options now, while ours are set
-        for key, value in defaults.items():  # leave no options of ours in the global database
-            if value is not None:
-                options.delValue(key)
-        if pc.getType() == "lu" and pc.getFactorSolverType() == "mumps":
-            # MUMPS reads its options at the first factorisation, after ours are gone: set them on
-            # the factor. ICNTL(14), the workspace margin in percent: the saddle point's delayed
-            # pivots outgrow the default 20 on 2D sponge meshes (INFOG(1) = -9)
-            pc.setFactorSetUpSolverType()
-            pc.getFactorMatrix().setMumpsIcntl(14, MUMPS_WORKSPACE_PERCENT)
+        self.seconds = {"assembly": 0.0, "linear": 0.0}  # wall time in Jacobian assembly and linear solves
+        self.linear = LinearSolver(cfg, self.comm, msh.geometry.dim, self.A, self.block, self._assemble_matrix,
+                                   self.seconds)
+        self.newton = NewtonSolver(cfg.solver, self)
         self.t = 0.0
         self.step_index = 0
         self.last_step_coefficients = None  # (a0, a2) of the last step if it was a BDF2 step
-        self._factorised = False
-        self.jacobian_updates = 0
-        self._last_iterate = np.empty_like(self.w.x.array)  # the iterate before a kept-Jacobian update
-        self._reuse_preconditioner = self.block is not None and cfg.solver.reuse_preconditioner
-        self._preconditioner_current = False
-        self._fresh_iterations = None
-        self.preconditioner_updates = 0
-        self.linear_iterations: list[int] = []  # Krylov iterations of every linear solve
-        self.seconds = {"assembly": 0.0, "linear": 0.0}  # wall time in Jacobian assembly and linear solves
+
+    def block_problem(self) -> BlockProblem:
+        """What the block preconditioner reads of the discretisation (and nothing else)."""
+        return BlockProblem(model=self.model, scheme=self.scheme, evaluation_state=self.evaluation_state(),
+                            jacobian=self.jacobian, space=self.w.function_space, mixed_space=self.W,
+                            collapsed=self.collapsed, bcs=self.bcs, mpc=self.mpc, comm=self.comm,
+                            prefix=self.cfg.solver.prefix, owned_dofs=self.owned_dofs,
+                            coupled_blocks=self.coupled_blocks, component=self.component)
+
+    # -- the solver parts' counters (read by the driver, the benchmarks and the tests) ---------
+    @property
+    def ksp(self):
+        return self.linear.ksp
+
+    @property
+    def linear_iterations(self) -> list[int]:
+        """Krylov iterations of every linear solve."""
+        return self.linear.iterations
+
+    @property
+    def jacobian_updates(self) -> int:
+        return self.newton.jacobian_updates
+
+    @property
+    def preconditioner_updates(self) -> int:
+        return self.linear.preconditioner_updates
 
     def coupled_blocks(self, form) -> np.ndarray:
         """The component pairs the bilinear ``form`` couples once assembled under the constraints."""
@@ -375,6 +331,55 @@ class TimeStepper:
         self.mpc.backsubstitution(self.w.vector)
         self.w.x.scatter_forward()
 
+    # -- what a checkpoint keeps (porodolfinx.checkpoint reads only these) -------------------
+    def dof_keys(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(local indices, integer keys (4 * field position + component), coordinates) of the owned
+        dofs: a checkpoint matches dofs by key and place, not by their local numbers."""
+        if not hasattr(self, "_dof_keys"):
+            W = self.W
+            owned = W.dofmap.index_map.size_local * W.dofmap.index_map_bs
+            dim = self.msh.geometry.dim
+            indices, keys, coords = [], [], []
+            for field, c, component in LAYOUT.scalar_subspaces(W):  # scalar pieces: a blocked sub-space cannot tabulate
+                c = c or 0
+                space, dofs = component.collapse()
+                dofs = np.asarray(dofs)
+                keep = dofs < owned
+                indices.append(dofs[keep])
+                keys.append(np.full(int(keep.sum()), 4 * LAYOUT.index(field) + c, dtype=np.int64))
+                coords.append(space.tabulate_dof_coordinates()[keep, :dim])
+            self._dof_keys = tuple(np.concatenate(part) for part in (indices, keys, coords))
+        return self._dof_keys
+
+    def state_record(self) -> dict:
+        """The owned dofs' values (and a multistep scheme's history) in :meth:`dof_keys`' order,
+        with t, the step, dt and the global size."""
+        indices, keys, coords = self.dof_keys()
+        history, history_dt = self.history if self.history is not None else (np.zeros_like(self.w.x.array), 0.0)
+        return dict(keys=keys, coords=coords, values=self.w.x.array[indices].copy(), history=history[indices].copy(),
+                    history_dt=history_dt, t=self.t, step=self.step_index, dt=float(self.dt.value),
+                    global_size=self.w.vector.getSize())
+
+    def load_state(self, values: np.ndarray, history: np.ndarray | None, history_dt: float, t: float, step: int,
+                   dt: float) -> None:
+        """Set the state from owned dof values in :meth:`dof_keys`' order (and the history, if
+        ``history_dt`` > 0), the time, the step and dt; the loads follow."""
+        indices = self.dof_keys()[0]
+        self.history = None
+        if history_dt > 0.0:
+            self.w.x.array[indices] = history
+            self.impose_constraints()
+            self.history = (self.w.x.array.copy(), history_dt)
+        self.w.x.array[indices] = values
+        self.impose_constraints()
+        self.t, self.step_index = t, step
+        self.set_dt(dt)
+        self.align_loads_time()
+
+    @property
+    def global_size(self) -> int:
+        return self.w.vector.getSize()
+
     def snapshot(self):
         return self.w.x.array.copy(), self.t, self.step_index, self.history
 
@@ -384,11 +389,11 @@ class TimeStepper:
 
     def renew_jacobian(self) -> None:
         """Assemble and factorise the Jacobian afresh at the next Newton iteration."""
-        self._factorised = False
+        self.newton.invalidate()
 
     def set_dt(self, dt: float) -> None:
         if dt != float(self.dt.value):
-            self._factorised = False  # the Jacobian depends on dt
+            self.newton.invalidate()  # the Jacobian depends on dt
         self.dt.value = dt
 
     def differential_norm(self, array) -> float:
@@ -447,7 +452,7 @@ class TimeStepper:
             if ratio is not None:
                 self.w_prev.x.array[:] = self.history[0]
             if self.scheme.set_ratio(ratio):
-                self._factorised = False  # the Jacobian depends on the scheme's coefficients
+                self.newton.invalidate()  # the Jacobian depends on the scheme's coefficients
         self.w_old.x.array[:] = self.w.x.array
         t_new = self.t + dt
         t_eval = self.scheme.evaluation_time(self.t, dt)
@@ -455,7 +460,10 @@ class TimeStepper:
         if self.forcing is not None:
             self.forcing.update(t_eval, t_new)
         try:
-            report = self._newton()
+            try:
+                report = self.newton.solve()
+            except (NewtonError, LinearSolveError) as error:
+                raise SolverError(str(error)) from None
             self.check_state()
         except SolverError:
             self.w.x.array[:] = self.w_old.x.array
@@ -484,145 +492,6 @@ class TimeStepper:
         elif self.step_index > 0:
             self._set_loads_time(self.t - 0.5 * float(self.dt.value))
 
-    def _newton(self) -> NewtonReport:
-        cfg = self.cfg.solver
-        linear_its = 0
-        history = []
-        refresh = not (cfg.reuse_jacobian and self._factorised)
-        if not self._factorised:
-            self._preconditioner_current = False  # dt or the scheme's coefficients changed
-        kept_update = False  # whether the last update came from a kept (not renewed) Jacobian
-        for it in range(cfg.max_iterations + 1):
-            residual = self._assemble_residual()
-            if kept_update and not residual <= max(history[-1], ROUND_OFF_RESIDUAL):
-                # the kept Jacobian made things worse (a valve moved, the state ran away from it):
-                # undo its update, and take the next one with a new Jacobian
-                self.w.x.array[:] = self._last_iterate
-                residual = self._assemble_residual()
-                refresh = True
-            history.append(residual)
-            if residual > NEWTON_DIVERGENCE_GROWTH * history[0]:
-                raise SolverError(f"Newton diverged: residual {residual:.2e} at iteration {it}, from "
-                                  f"{history[0]:.2e}")
-            if cfg.reuse_jacobian and it >= 1 and residual > cfg.reuse_contraction * history[-2]:
-                refresh = True  # the kept Jacobian no longer contracts fast enough
-            if not math.isfinite(residual):
-                raise SolverError(f"Newton: residual is {residual} at iteration {it}")
-            if residual <= cfg.atol:
-                return NewtonReport(it, residual, linear_its)
-            if it >= 2 and residual <= ROUND_OFF_RESIDUAL and residual > 0.1 * history[-2]:
-                # Newton converges quadratically: a step that no longer gains a factor 10 on
-                # an already tiny residual has reached the round-off floor
-                return NewtonReport(it, residual, linear_its)
-            if it == cfg.max_iterations:
-                break
-            kept_update = cfg.reuse_jacobian and not refresh
-            if not kept_update:
-                start = time.perf_counter()
-                self._assemble_matrix(self.J, self.A)
-                self.seconds["assembly"] += time.perf_counter() - start
-                self._factorised, refresh = True, False
-                self.jacobian_updates += 1
-                if not (self._reuse_preconditioner and self._preconditioner_current):
-                    self._renew_preconditioner()
-            else:
-                self._last_iterate[:] = self.w.x.array
-            iterations = self._linear_solve(it)
-            linear_its += iterations
-            self.linear_iterations.append(iterations)
-            self.dx_vec.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
-            self.mpc.backsubstitution(self.dx_vec)
-            self.w.vector.axpy(-1.0, self.dx_vec)
-            self.w.x.scatter_forward()
-            if self.dx_vec.norm() <= cfg.rtol * max(self.w.vector.norm(), 1.0):
-                return NewtonReport(it + 1, self._assemble_residual(), linear_its)
-        raise SolverError(f"Newton did not converge in {cfg.max_iterations} iterations: residual norms "
-                          + ", ".join(f"{r:.2e}" for r in history[-4:]) + f" (atol {cfg.atol})")
-
-    def _renew_preconditioner(self) -> None:
-        """Assemble the block preconditioner's matrices at the current state; the KSP rebuilds
-        its set-up (the AMG hierarchies) at the next solve."""
-        if self.block is not None:
-            start = time.perf_counter()
-            self.block.assemble(self._assemble_matrix)
-            self.seconds["assembly"] += time.perf_counter() - start
-            self.preconditioner_updates += 1
-        self._preconditioner_current = True
-        self._fresh_iterations = None  # the count of the first solve after this set-up
-
-    def _linear_solve(self, it: int) -> int:
-        """Solve J dx = F; returns the Krylov iterations. A kept block preconditioner that fails,
-        or needs more than PRECONDITIONER_REFRESH_GROWTH times the iterations it took when fresh,
-        is rebuilt (a failure: before one retry)."""
-        kept = self._reuse_preconditioner and self._fresh_iterations is not None
-        failure = self._try_linear_solve(it)
-        if failure and kept:
-            self._renew_preconditioner()
-            failure = self._try_linear_solve(it)
-        if failure:
-            self._reset_failed_mumps()
-            raise SolverError(failure)
-        iterations = self.ksp.getIterationNumber()
-        if self._fresh_iterations is None:
-            self._fresh_iterations = max(iterations, 1)
-        elif iterations > PRECONDITIONER_REFRESH_GROWTH * self._fresh_iterations:
-            self._preconditioner_current = False
-        return iterations
-
-    def _reset_failed_mumps(self) -> None:
-        """After a failed MUMPS factorisation, a new factor: PETSc skips every later numerical
-        factorisation while INFOG(1) < 0, so without this a retried step fails at once. (Its
-        workspace is not grown: the Jacobians that run out of it are a runaway iterate's, and
-        with more workspace MUMPS spends minutes on their delayed pivots before failing.)"""
-        pc = self.ksp.getPC()
-        if pc.getType() != "lu" or pc.getFactorSolverType() != "mumps" or pc.getFactorMatrix().getMumpsInfog(1) >= 0:
-            return
-        pc.reset()
-        pc.setOperators(self.A, self.A)
-        pc.setFactorSetUpSolverType()
-        pc.getFactorMatrix().setMumpsIcntl(14, MUMPS_WORKSPACE_PERCENT)
-
-    def _try_linear_solve(self, it: int) -> str:
-        """One KSP solve; the reason of its failure, or ''."""
-        start = time.perf_counter()
-        if self.block is not None:
-            self.block.failure = ""  # a retried step must not report an earlier inner failure
-            self._set_krylov_tolerance()
-        try:
-            self.ksp.solve(self.b, self.dx_vec)
-            if self.block is not None:
-                self.block.check_splits()
-        except (PETSc.Error, InnerSolveError) as error:  # a failure inside a preconditioner
-            return (f"Newton: linear solve failed at iteration {it}: "
-                    + (self.block.failure if self.block and self.block.failure else str(error)))
-        finally:
-            self.seconds["linear"] += time.perf_counter() - start
-        reason = self.ksp.getConvergedReason()
-        if (reason == PETSc.KSP.ConvergedReason.DIVERGED_MAX_IT and self.ksp.getResidualNorm()
-                <= max(ROUND_OFF_RESIDUAL, self.cfg.solver.atol, INEXACT_NEWTON_FORCING * self.b.norm())):
-            # an inexact Newton update: the Krylov residual is within Newton's own tolerance, or
-            # at most INEXACT_NEWTON_FORCING of the Newton residual (a forcing term < 1 keeps
-            # Newton converging; its own residual test decides)
-            return ""
-        if reason < 0:
-            return (f"Newton: linear solve failed at iteration {it}: KSP reason {reason_name(reason)} "
-                    f"after {self.ksp.getIterationNumber()} iterations (residual "
-                    f"{self.ksp.getResidualNorm():.3e}, rtol {self.ksp.getTolerances()[0]:.1e})"
-                    + mumps_failure(self.ksp.getPC()))
-        return ""
-
-    def _set_krylov_tolerance(self) -> None:
-        """A Krylov solve whose relative target would land between its absolute tolerance and
-        Newton's atol is taken down to the absolute one (a fraction of Newton's atol), so that
-        the update ends the Newton loop instead of leaving it just above atol for one more
-        iteration (a Jacobian, a preconditioner set-up and a solve). Without an absolute
-        tolerance (``ksp_atol 0``: every solve to its relative one) nothing changes."""
-        rtol, atol = self._krylov_tolerances
-        residual = self.b.norm()
-        if 0.0 < atol < rtol * residual < self.cfg.solver.atol:
-            rtol = 0.0
-        self.ksp.setTolerances(rtol=rtol)
-
     def _assemble_matrix(self, form, matrix) -> None:
         # a nonzero outside the sampled component blocks (porodolfinx.sparsity) is allocated on
         # insertion: correct, but it means the sampling missed a coupling; say so once
@@ -640,7 +509,28 @@ class TimeStepper:
                            "them, the results are unaffected", comm=self.comm)
             self.pattern_growth += entries - known
 
-    def _assemble_residual(self) -> float:
+    # -- the Newton system (porodolfinx.newton.NewtonSystem) -------------------------------
+    @property
+    def state(self) -> np.ndarray:
+        return self.w.x.array
+
+    def assemble_jacobian(self, stale: bool) -> None:
+        start = time.perf_counter()
+        self._assemble_matrix(self.J, self.A)
+        self.seconds["assembly"] += time.perf_counter() - start
+        self.linear.jacobian_renewed(stale)
+
+    def solve_increment(self, it: int) -> int:
+        return self.linear.solve(self.b, self.dx_vec, it)
+
+    def apply_increment(self) -> tuple[float, float]:
+        self.dx_vec.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
+        self.mpc.backsubstitution(self.dx_vec)
+        self.w.vector.axpy(-1.0, self.dx_vec)
+        self.w.x.scatter_forward()
+        return self.dx_vec.norm(), self.w.vector.norm()
+
+    def assemble_residual(self) -> float:
         with self.b.localForm() as local:
             local.set(0.0)
         dolfinx_mpc.assemble_vector(self.F, self.mpc, b=self.b)

@@ -1,4 +1,4 @@
-"""The strong form of both models (DESIGN.md section 2), written out here in UFL independently
+"""The strong form of both models (docs/formulation.md, section 2), written out here in UFL independently
 of porodolfinx.forms.PorousModel.weak_form, as the source of a manufactured solution.
 
 Time derivatives are taken by UFL differentiation of the exact fields with respect to time,

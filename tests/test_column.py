@@ -129,7 +129,7 @@ def _model(kind, **values):
 @pytest.mark.parametrize("kind", ["doubly_incompressible", "compressible_matrix"])
 def test_terzaghi_reference_limits(kind):
     """t = 0+: the undrained pressure B T everywhere inside; t -> inf: p = 0 and the drained
-    settlement T L / M_oed; c_v = g0^2 alpha / K for incompressible constituents (DESIGN.md)."""
+    settlement T L / M_oed; c_v = g0^2 alpha / K for incompressible constituents (docs/formulation.md, section 3)."""
     biot = analytical.biot_parameters(_model(kind), 1)
     ref = analytical.Terzaghi(biot, 1.0, 1.0)
     B = 1.0 if kind == "doubly_incompressible" else 0.5

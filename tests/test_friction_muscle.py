@@ -70,7 +70,7 @@ def test_fibre_array_is_normalised_and_matches_the_angle():
 
 def test_friction_law_is_K_at_g0_and_follows_kozeny_carman():
     """[model] friction = "kozeny_carman": K(g0) = [model] K, and K(g) / K(g0) is the
-    Kozeny-Carman ratio of K = mu g^2 / k(g), k = k0 g^3 / (1-g)^2 (DESIGN.md section 5):
+    Kozeny-Carman ratio of K = mu g^2 / k(g), k = k0 g^3 / (1-g)^2 (docs/formulation.md, section 5):
     (1-g)^2 g0 / ((1-g0)^2 g), written here from the formula, not from the code."""
     from porodolfinx.config import ModelConfig
     from porodolfinx.friction import friction_law

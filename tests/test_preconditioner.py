@@ -333,13 +333,13 @@ def test_krylov_solve_that_can_end_newton_goes_below_its_atol():
     def perturbed_residual(scale: float) -> float:
         stepper.w.x.array[:] = converged
         stepper.w.x.array[mu_dofs] += scale * shape
-        return stepper._assemble_residual()
+        return stepper.assemble_residual()
 
     unit = perturbed_residual(1.0)
     for share in np.linspace(0.35, 0.95, 7):  # of atol, the relative target rtol r
         residual = perturbed_residual(share * cfg.solver.atol / cfg.solver.linear_rtol / unit)
         assert LINEAR_ATOL_FRACTION * cfg.solver.atol < cfg.solver.linear_rtol * residual < cfg.solver.atol
-        report = stepper._newton()
+        report = stepper.newton.solve()
         assert report.iterations == 1 and report.residual <= cfg.solver.atol, (share, report)
         assert stepper.ksp.getResidualNorm() <= LINEAR_ATOL_FRACTION * cfg.solver.atol, share
 

@@ -160,14 +160,14 @@ def test_newton_stops_when_it_diverges(comm, monkeypatch):
     stepper = interval_stepper(cfg, comm)
     stepper.step()
     start = stepper.w.x.array.copy()
-    solve = stepper._linear_solve
+    solve = stepper.solve_increment
 
     def runaway(it):
         iterations = solve(it)
         stepper.dx_vec.scale(-30.0)
         return iterations
 
-    monkeypatch.setattr(stepper, "_linear_solve", runaway)
+    monkeypatch.setattr(stepper, "solve_increment", runaway)
     with pytest.raises(SolverError, match=r"Newton diverged: residual .* at iteration [1-6], from"):
         stepper.step()
     assert np.array_equal(stepper.w.x.array, start)
@@ -187,7 +187,7 @@ def test_a_kept_jacobian_update_that_makes_things_worse_is_undone(comm, monkeypa
     for st in (reference, stepper):
         st.step()
     reference.step()
-    solve = stepper._linear_solve
+    solve = stepper.solve_increment
     jacobians = stepper.jacobian_updates
     spoiled = []
 
@@ -198,7 +198,7 @@ def test_a_kept_jacobian_update_that_makes_things_worse_is_undone(comm, monkeypa
             spoiled.append(it)
         return iterations
 
-    monkeypatch.setattr(stepper, "_linear_solve", spoil_first_kept_update)
+    monkeypatch.setattr(stepper, "solve_increment", spoil_first_kept_update)
     stepper.step()
     assert spoiled == [0] and stepper.jacobian_updates > jacobians
     scale = np.abs(reference.w.x.array).max()

@@ -2,14 +2,14 @@
 relation of the linearised equations derived by hand (independently of the weak form).
 
 Linearised about rest (no muscle), with xi = Xi(t) e cos(k.x), u = U(t) e cos(k.x) and the multiplier or
-pressure ~ sin(k.x), the equations of DESIGN.md section 2 give per mode (rho_s0 the matrix
+pressure ~ sin(k.x), the equations of docs/formulation.md, section 2 give per mode (rho_s0 the matrix
 density per mixture volume, M_L = alpha + 2 (d-1)/d shear the longitudinal modulus):
 
 * transverse (e perpendicular to k; the constraint and p drop out):
       Xi' = -U_s,  rho_f g0 U_f' = K (U_s - U_f),  rho_s0 U_s' = shear k^2 Xi + K (U_f - U_s);
 * longitudinal, doubly incompressible (g0 U_f + (1-g0) U_s = 0 eliminates mu):
       m Xi'' + (K/g0) Xi' + g0 M_L k^2 Xi = 0,   m = g0 rho_s0 + (1-g0)^2 rho_f
-  (the telegraph equation of DESIGN.md section 3 with M_L for alpha);
+  (the telegraph equation of docs/formulation.md, section 3 with M_L for alpha);
 * longitudinal, compressible matrix (p = -beta k (g0 Phi + (1-g0) Xi), the pore term of the
   potential adds -p I to sigma_e):
       Xi' = -U_s,  Phi' = -U_f,  rho_f g0 U_f' = -g0 k P + K (U_s - U_f),
