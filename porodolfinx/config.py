@@ -492,8 +492,25 @@ class SectionedConfig:
 
 
 @dataclasses.dataclass(frozen=True)
+class StepperConfig(SectionedConfig):
+    """The core tree: the sections the time stepper and the model read (``model``, ``time``, ``fem``,
+    ``solver``), nondimensional. Every scenario's configuration root owns its other sections: a
+    root may have these four itself and be passed to the stepper as it is (``porodolfinx run``'s
+    :class:`Config`, ``porodolfinx cryer``'s :class:`porodolfinx.cryer.CryerConfig`), or derive
+    them from its own physics (the sneeze's physical units: :func:`porodolfinx.sneeze.stepper_config`)."""
+
+    model: ModelConfig = ModelConfig()
+    time: TimeConfig = TimeConfig()
+    fem: FemConfig = FemConfig()
+    solver: SolverConfig = SolverConfig()
+
+
+@dataclasses.dataclass(frozen=True)
 class Config(SectionedConfig):
-    """A complete, validated run configuration."""
+    """The configuration of ``porodolfinx run`` and ``reduced1d`` (one file drives both 1D solvers):
+    the core tree's sections (:class:`StepperConfig`) with those of its scenarios, the periodic
+    box (``domain``, ``muscle``, ``initial``), the column (``boundary``, ``load``) and the reduced
+    solver (``reduced``)."""
 
     model: ModelConfig = ModelConfig()
     muscle: MuscleConfig = MuscleConfig()

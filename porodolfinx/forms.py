@@ -36,7 +36,7 @@ import dataclasses
 
 import ufl
 
-from .config import Config
+from .config import StepperConfig
 from .friction import friction_law
 from .kinematics import LabelKinematics, porosity_from_fluid_label, solid_fraction
 from .layout import LAYOUT
@@ -45,7 +45,7 @@ from .muscle import NoMuscle
 from .potentials import potential_from_config, require_pressure_free, stress_and_pressure
 
 
-def quadrature_degree(cfg: Config) -> int:
+def quadrature_degree(cfg: StepperConfig) -> int:
     """The quadrature degree of every form of the model, cells and facets alike: ``[fem]
     quadrature_degree``, or 3 k for elements of degree k: the degree beyond which the
     manufactured-solution errors, the 1D pulse and the sneeze volumes stop changing
@@ -53,7 +53,7 @@ def quadrature_degree(cfg: Config) -> int:
     return cfg.fem.quadrature_degree or 3 * cfg.fem.degree
 
 
-def measure(kind: str, msh, cfg: Config, subdomain_data=None):
+def measure(kind: str, msh, cfg: StepperConfig, subdomain_data=None):
     """``ufl.Measure(kind)`` at the model's :func:`quadrature_degree` (without it UFL estimates the
     degree of the nonlinear integrands: hundreds of points per facet in 3D)."""
     return ufl.Measure(kind, domain=msh, subdomain_data=subdomain_data,
@@ -128,7 +128,7 @@ class PorousModel:
     one with ``energy_density(model, f)`` as well derives from that energy, which E then holds.
     """
 
-    def __init__(self, cfg: Config, msh, dt, material=None, muscle=None, boundary=None, forces=()):
+    def __init__(self, cfg: StepperConfig, msh, dt, material=None, muscle=None, boundary=None, forces=()):
         m = cfg.model
         self.cfg = cfg
         self.msh = msh

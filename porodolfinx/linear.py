@@ -16,7 +16,7 @@ import time
 
 from petsc4py import PETSc
 
-from .config import Config
+from .config import StepperConfig
 from .preconditioner import InnerSolveError, block_options, reason_name
 
 PRECONDITIONER_REFRESH_GROWTH = 2.0  # a kept block preconditioner is rebuilt beyond this many times its fresh count
@@ -34,7 +34,7 @@ class LinearSolveError(RuntimeError):
     """A linear solve failed; the message gives the reason (raised as the stepper's SolverError)."""
 
 
-def petsc_options(cfg: Config, dim: int) -> dict[str, str]:
+def petsc_options(cfg: StepperConfig, dim: int) -> dict[str, str]:
     """The PETSc options of the Newton linear solver (under ``[solver] prefix``) on a mesh of
     dimension ``dim``."""
     if cfg.solver.linear_solver == "mumps":
@@ -75,7 +75,7 @@ class LinearSolver:
     more than :data:`PRECONDITIONER_REFRESH_GROWTH` times its fresh count, or when a solve fails
     (then it is retried once)."""
 
-    def __init__(self, cfg: Config, comm, dim: int, A, block=None, assemble=None, seconds=None):
+    def __init__(self, cfg: StepperConfig, comm, dim: int, A, block=None, assemble=None, seconds=None):
         self.cfg, self.A, self.block, self.assemble = cfg, A, block, assemble
         self.seconds = seconds if seconds is not None else {"assembly": 0.0, "linear": 0.0}
         self.ksp = PETSc.KSP().create(comm)

@@ -25,7 +25,7 @@ from mpi4py import MPI
 from geometry.sponge import Markers, build_sponge_mesh
 
 from .boundary import Boundary, FreeSlip, NoSlip, Open, Symmetry
-from .config import Config
+from .config import StepperConfig
 from .diagnostics import StateValue
 from .driver import Driver, RunResult
 from .exports import Export, VertexFields
@@ -197,21 +197,20 @@ class ChoanocytePump(SlipPump):
         return self.speed * region * inward
 
 
-def core_config(cfg: SneezeConfig, units: Units) -> Config:
-    """The model configuration of the time stepper, nondimensional."""
+def stepper_config(cfg: SneezeConfig, units: Units) -> StepperConfig:
+    """The core tree of the time stepper (:class:`porodolfinx.config.StepperConfig`) from the
+    sneeze's physical sections: their nondimensionalisation by ``units`` (length 1 mm, stress the
+    tissue modulus, density water's, time the elastic wave time over 1 mm)."""
     m = cfg.material
     K_body = m.water_viscosity * m.g0_body ** 2 / m.permeability  # Pa s/m^2, K = mu g^2 / k
     degree = cfg.fem.degree
-    return Config().replace(
+    return StepperConfig().replace(
         model=dict(kind="doubly_incompressible", g0=m.g0_body, rho_f=1.0,
                    rho_s0=m.tissue_density / m.water_density * (1 - m.g0_body), K=units.friction(K_body),
                    alpha=1.0, beta=0.0, shear=m.shear_ratio, friction="kozeny_carman", fluid_label="frozen",
                    viscosity=m.water_viscosity / (units.stress * units.time) if m.viscous_water else 0.0),
-        muscle=dict(kind="none"),
-        domain=dict(dim=cfg.sponge.dim),
         time=dict(t_end=cfg.end_time / units.time, dt=cfg.time.dt / units.time, scheme=cfg.time.scheme,
                   substep_levels=cfg.time.substep_levels),
-        output=dict(interval=cfg.output.interval / units.time),
         fem=dict(degree=degree, quadrature_degree=cfg.fem.quadrature_degree or 2 * degree),
         solver={f.name: getattr(cfg.solver, f.name) for f in dataclasses.fields(cfg.solver)},
     )
@@ -272,7 +271,7 @@ class Sneeze(Scenario):
         self.markers = markers
         self.plots = plots
         self.units = Units(MM, cfg.material.tissue_modulus, cfg.material.water_density)
-        self.core = core_config(cfg, self.units)
+        self.core = stepper_config(cfg, self.units)
         self.protocol = SneezeSchedule(cfg.protocol)
         self.front_sampler = None  # with an output directory (exports)
 

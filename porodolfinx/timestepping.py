@@ -29,7 +29,7 @@ from dolfinx import fem
 from mpi4py import MPI
 from petsc4py import PETSc
 
-from .config import Config, require_multiple_of_dt
+from .config import Config, StepperConfig, require_multiple_of_dt
 from .diagnostics import StepIntegrals
 from .forms import Fields, PorousModel
 from .layout import LAYOUT
@@ -81,7 +81,7 @@ class TimeStepper:
     t^{n-1}, dt_prev), or None (the next step starts the scheme afresh).
     """
 
-    def __init__(self, cfg: Config, msh, periodic=(), pin_point=None, boundary=None, material=None,
+    def __init__(self, cfg: StepperConfig, msh, periodic=(), pin_point=None, boundary=None, material=None,
                  muscle=None, forcing=None, forces=(), clocks=()):
         self.cfg = cfg
         self.clocks = tuple(clocks)

@@ -218,8 +218,9 @@ def wave_errors(cfg: Config, solution) -> dict:
 # the comparison with Cryer's series starts after CRYER_SKIP_STEPS steps (the scheme's start after
 # the sudden load) and once the drained boundary layer, sqrt(c t) thick, spans a cell (c t >= h^2):
 # before, no mesh of size h represents it, and the centre pressure is off by a few % of p0 for a
-# time h^2 / c (the compressible matrix at 6 cells per radius: -9, -6.6, -2.8 % at c t / a^2 =
-# 0.005, 0.010, 0.015, then within 0.6 %; independent of the densities, so not the elastic waves)
+# time h^2 / c (the compressible matrix at 6 cells per radius: -4.5, -4.5, -2.5 % at c t / a^2 =
+# 0.005, 0.010, 0.015 with densities 1e-3, -9.1, -6.6, -2.8 % with 1e-5, within 0.6 % from 0.025 in
+# both: it lasts a cell's diffusion time whatever the densities)
 CRYER_SKIP_STEPS = 3
 
 

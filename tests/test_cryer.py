@@ -66,10 +66,11 @@ def test_the_octant_follows_cryers_series(kind, comm):
     against Cryer's series from the third step on (and c t >= h^2: porodolfinx.verification.cryer_comparison_start): the centre pressure within 3.5 % of p0, the
     surface displacement within 2 % of its drained value, the Mandel-Cryer peak within 1.5 % of p0
     and its time within 12 % (this coarse run's bounds; the default mesh's are in
-    benchmarks/results/poroelastic.md). Bug it catches: the surface left undrained (the pressure
-    does not decay: no peak), the load applied as a pore pressure instead of a traction, a
-    symmetry plane left free (the octant is then not a sphere), the multistep history kept across
-    the load's jump (the compressible matrix's second step falls 9 % of p0 below the series)."""
+    benchmarks/results/poroelastic.md). Bugs it catches (each tried): a symmetry plane left free
+    (the octant is then no sphere: surface displacement 35 % of its drained value off), the load
+    applied as a pore pressure instead of a traction (74 % off). The multistep history kept across
+    the load's jump shows in the first steps, before the comparison starts:
+    tests/test_schemes.py::test_bdf2_restarts_after_a_sudden_load catches it."""
     from porodolfinx.cryer import run_cryer
     from porodolfinx.verification import cryer_config, cryer_errors
 

@@ -139,3 +139,24 @@ def test_scheme_registry_matches_the_config_choices():
 def test_unknown_scheme_is_refused():
     with pytest.raises(ConfigError, match=r"\[time\] scheme = 'rk4'.*midpoint.*bdf2"):
         Config().replace(time={"scheme": "rk4"})
+
+
+@pytest.mark.fast
+def test_bdf2_restarts_after_a_sudden_load():
+    """A load applied at once jumps the state at t = 0+: the unloaded state before it is no history
+    to difference across. BDF2 drops its history after the step where a boundary load jumps and
+    starts afresh (TR-BDF2) from the loaded state. Sudden Terzaghi load, doubly incompressible,
+    32 cells, dt = 0.05: the largest pressure error over the nodes at the second step is 1.2 % of
+    the load (the drained face's unresolved layer), and 8.5 % with the history kept across the jump,
+    the bug this catches (BDF2's second step then takes the jump as a rate: Cryer's compressible
+    sphere was 9 % of p0 off there)."""
+    from porodolfinx.verification import pressure_times, terzaghi_reference
+
+    cfg = terzaghi_config("doubly_incompressible", cells=32, dt=0.05, ramp=0.0, time_factor=0.2)
+    cfg = cfg.replace(time={"scheme": "bdf2"}, output={"interval": cfg.time.dt})
+    sol = solve_interval(cfg, COMM, progress=False)
+    if COMM.rank == 0:
+        ref = terzaghi_reference(cfg)
+        tp = pressure_times(cfg, sol.t)
+        second = float(np.abs(sol.pressure[2] - ref.pressure(sol.x, tp[2])).max()) / cfg.load.traction
+        assert second < 0.03, second
