@@ -587,7 +587,8 @@ def cryer_radial_fe(biot: BiotParameters, radius: float, load: float, times, ele
             iu, ip = [2 * e, 2 * e + 1, 2 * e + 2], [e, e + 1]
             err, ett = dN2, N2 / r  # eps_rr, eps_theta of each shape
             vol = err + 2 * ett
-            Kuu[np.ix_(iu, iu)] += w * (lam * np.outer(vol, vol) + 2 * G * (np.outer(err, err) + 2 * np.outer(ett, ett)))
+            shear = np.outer(err, err) + 2 * np.outer(ett, ett)
+            Kuu[np.ix_(iu, iu)] += w * (lam * np.outer(vol, vol) + 2 * G * shear)
             Kup[np.ix_(iu, ip)] += w * np.outer(vol, N1)
             Mpp[np.ix_(ip, ip)] += w * S * np.outer(N1, N1)
             Kpp[np.ix_(ip, ip)] += w * k * np.outer(dN1, dN1)

@@ -263,7 +263,8 @@ class Boundary:
                                     f"known: {', '.join(sorted(self.markers))}")
         plates = [c.marker for c in self.conditions if isinstance(c, Plate)]
         if len(plates) > 1:
-            raise BoundaryError(f"[boundary] {plates[-1]} = 'plate': one plate face at most (given: {', '.join(plates)})")
+            raise BoundaryError(f"[boundary] {plates[-1]} = 'plate': one plate face at most "
+                                f"(given: {', '.join(plates)})")
         self.plate = next((c for c in self.conditions if isinstance(c, Plate)), None)
         self.ds = None
         # one Constant per load: the fraction of its course at the step's evaluation time

@@ -75,7 +75,8 @@ def match_dofs(saved_keys: np.ndarray, saved_coords: np.ndarray, keys: np.ndarra
 
 
 def write_checkpoint(outdir, stepper, config_text: str, driver_arrays: dict, driver_scalars: dict) -> Path:
-    """Collective; reads of ``stepper`` its ``comm`` and ``state_record()``. ``driver_arrays`` (rank 0's numpy outputs) and ``driver_scalars`` (JSON-able)."""
+    """Collective; reads of ``stepper`` its ``comm`` and ``state_record()``. ``driver_arrays``
+    (rank 0's numpy outputs) and ``driver_scalars`` (JSON-able)."""
     comm = stepper.comm
     directory = Path(outdir) / SUBDIR
     record = stepper.state_record()

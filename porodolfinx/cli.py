@@ -164,34 +164,28 @@ def _cmd_run(args) -> int:
     return EXIT_OK if solution.completed else EXIT_SOLVER_STOPPED
 
 
-def _cmd_sneeze(args) -> int:
-    cfg = _resolved(args, "sneeze")
-    if args.print_config:
-        return EXIT_OK
-    from .checkpoint import StopRequest
-    from .parallel import root_print, world
-    from .sneeze import run_sneeze
+def _driver_command(name: str, runner: str):
+    """The subcommand ``name`` of a scenario run by the driver: ``runner`` ("module:function",
+    imported when run) takes (cfg, outdir, comm, progress, restart, stop) and returns the driver's
+    :class:`porodolfinx.driver.RunResult`; exit 0 when it completed, 1 when it stopped early."""
+    def command(args) -> int:
+        cfg = _resolved(args, name)
+        if args.print_config:
+            return EXIT_OK
+        import importlib
 
-    with StopRequest() as stop:  # SIGINT/SIGTERM: finish the step, write a checkpoint, exit
-        result = run_sneeze(cfg, args.output, world(), progress=not args.quiet, restart=args.restart, stop=stop)
-    root_print(f"sneeze: {result.message} ({result.steps} steps, {result.wall_time:.1f} s); wrote "
-               f"{', '.join(sorted({Path(f).name for f in result.files}))} to {args.output}")
-    return EXIT_OK if result.completed else EXIT_SOLVER_STOPPED
+        from .checkpoint import StopRequest
+        from .parallel import root_print, world
 
+        module, function = runner.split(":")
+        run = getattr(importlib.import_module(module, __package__), function)
+        with StopRequest() as stop:  # SIGINT/SIGTERM: finish the step, write a checkpoint, exit
+            result = run(cfg, args.output, world(), progress=not args.quiet, restart=args.restart, stop=stop)
+        root_print(f"{name}: {result.message} ({result.steps} steps, {result.wall_time:.1f} s); wrote "
+                   f"{', '.join(sorted({Path(f).name for f in result.files}))} to {args.output}")
+        return EXIT_OK if result.completed else EXIT_SOLVER_STOPPED
 
-def _cmd_cryer(args) -> int:
-    cfg = _resolved(args, "cryer")
-    if args.print_config:
-        return EXIT_OK
-    from .checkpoint import StopRequest
-    from .cryer import run_cryer
-    from .parallel import root_print, world
-
-    with StopRequest() as stop:  # SIGINT/SIGTERM: finish the step, write a checkpoint, exit
-        result = run_cryer(cfg, args.output, world(), progress=not args.quiet, restart=args.restart, stop=stop)
-    root_print(f"cryer: {result.message} ({result.steps} steps, {result.wall_time:.1f} s); wrote "
-               f"{', '.join(sorted({Path(f).name for f in result.files}))} to {args.output}")
-    return EXIT_OK if result.completed else EXIT_SOLVER_STOPPED
+    return command
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -225,11 +219,13 @@ def build_parser() -> argparse.ArgumentParser:
                           help="the subcommand the file is for (default: run)")
     validate.add_argument("--dim", type=int, choices=(2, 3), default=None, help="with --for sneeze: as sneeze --dim")
     validate.add_argument("--print-config", action="store_true", help="also print the resolved configuration")
-    sneeze = add("sneeze", _cmd_sneeze, "a sponge in its water bath contracts and expels water (2D or 3D, MPI-parallel)")
+    sneeze = add("sneeze", _driver_command("sneeze", ".sneeze:run_sneeze"),
+                 "a sponge in its water bath contracts and expels water (2D or 3D, MPI-parallel)")
     sneeze.add_argument("--dim", type=int, choices=(2, 3), default=None, help=dim_help)
     sneeze.add_argument("--restart", type=Path, default=None, metavar="DIR",
                         help="continue from the checkpoint in DIR/checkpoint (same number of MPI ranks)")
-    cryer = add("cryer", _cmd_cryer, "Cryer's sphere: sudden compression of a drained poroelastic sphere, against "
+    cryer = add("cryer", _driver_command("cryer", ".cryer:run_cryer"),
+                "Cryer's sphere: sudden compression of a drained poroelastic sphere, against "
                 "Cryer's series (MPI-parallel)")
     cryer.add_argument("--restart", type=Path, default=None, metavar="DIR",
                        help="continue from the checkpoint in DIR/checkpoint (same number of MPI ranks)")

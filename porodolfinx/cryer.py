@@ -200,8 +200,8 @@ class CryerSphere(Scenario):
         self.say("meshing the octant")
         sphere = build_sphere_octant(comm, cfg.sphere.radius, cfg.mesh.cells_per_radius, dim=3)
         msh = self.msh = sphere.msh
-        self.boundary = Boundary(msh, sphere.facet_tags, sphere.markers.facet_names(),
-                                 [Symmetry("symmetry"), Loaded("surface", traction=cfg.load.traction, course=Ramp(0.0))])
+        conditions = [Symmetry("symmetry"), Loaded("surface", traction=cfg.load.traction, course=Ramp(0.0))]
+        self.boundary = Boundary(msh, sphere.facet_tags, sphere.markers.facet_names(), conditions)
         self.stepper = TimeStepper(cfg, msh, boundary=self.boundary)
         self._surface = fem.form(self.boundary.settlement_form(self.stepper.w, "surface"))
         self._centre = self._centre_dof(comm)

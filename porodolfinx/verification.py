@@ -261,8 +261,9 @@ def cryer_errors(cfg, series: dict) -> dict:
     """The run against Cryer's series (:class:`porodolfinx.analytical.Cryer`) from
     :func:`cryer_comparison_start` on: the centre pressure's largest error over p0 (at the scheme's
     multiplier times), the surface displacement's over its drained value a S0 / (3 K_d), and the
-    Mandel-Cryer peak: its value over p0 and its time (both from :func:`cryer_peak`) beside the
-    series'; ``first_pressure``: the centre pressure after the first step over p0."""
+    Mandel-Cryer peak from the second step on: its value over p0 and its time (both from
+    :func:`cryer_peak`) beside the series'; ``first_pressure``: the centre pressure after the
+    first step over p0."""
     from .cryer import cryer_reference
 
     ref = cryer_reference(cfg)
@@ -273,7 +274,11 @@ def cryer_errors(cfg, series: dict) -> dict:
     p, u = np.asarray(series["centre_pressure"]), np.asarray(series["surface_displacement"])
     drained = cfg.sphere.radius * cfg.load.traction / (3 * ref.drained_bulk)
     a2c = cfg.sphere.radius ** 2 / ref.consolidation
-    peak_time, peak = cryer_peak(tp, p)
+    # the peak from the second step on: the sudden load's first step can overshoot on its own (the
+    # compressible matrix at dt = 0.0019 a^2/c, the defaults' dt: 1.29 p0 at the first step, then
+    # 1.03, on the series from there), and the Mandel-Cryer peak may come before c t = h^2
+    window = t >= 2 * cfg.time.dt * (1 - 1e-9)
+    peak_time, peak = cryer_peak(tp[window], p[window])
     ref_time, ref_peak = ref.peak()
     return {"pressure": float(np.abs(p[after] - ref.centre_pressure(tp[after])).max() / p0),
             "displacement": float(np.abs(u[after] - ref.surface_displacement(t[after])).max() / drained),
