@@ -93,7 +93,9 @@ class AxisProfiles(Export):
         owned_W = W.dofmap.index_map.size_local * W.dofmap.index_map_bs
         self.indices, self.order = {}, {}
         self.x = None
-        for field in set(self.fields.values()):
+        # in the fields' order, the same on every rank (collapse is collective; a set of names
+        # iterates in an order that depends on each process's hash seed)
+        for field in dict.fromkeys(self.fields.values()):
             space, dofs = LAYOUT.sub(W, field, 0).collapse()
             coords = space.tabulate_dof_coordinates()
             x = coords[:, 0]
