@@ -137,6 +137,16 @@ SCHEME_TYPES = {cls.name: cls for cls in (Midpoint, BDF2)}  # the names are conf
 MULTIPLIER_LAG = {name: cls.multiplier_lag for name, cls in SCHEME_TYPES.items()}
 
 
+def multiplier_times(scheme: str, dt: float, t):
+    """The times the multiplier (the pore pressure) recorded at the output times ``t`` belongs to:
+    the scheme's multiplier time in the step before each (the midpoint rule's midpoint, BDF2's
+    step end; t = 0 itself)."""
+    import numpy as np
+
+    t = np.asarray(t, dtype=float)
+    return np.where(t > 0, t - MULTIPLIER_LAG[scheme] * dt, 0.0)
+
+
 def time_scheme(name: str, msh) -> Midpoint:
     """The scheme called ``name`` (one of :data:`SCHEME_TYPES`) on the mesh ``msh``."""
     if name not in SCHEME_TYPES:

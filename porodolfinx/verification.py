@@ -19,6 +19,9 @@ import numpy as np
 
 from .analytical import Mandel, SteadyFlow, Telegraph, Terzaghi, biot_parameters
 from .config import Config
+# Cryer's sphere has its measures with its scenario; they are named here beside the other benchmarks'
+from .cryer import (CRYER_SKIP_STEPS, CryerConfig, cryer_comparison_start, cryer_errors,  # noqa: F401
+                    cryer_peak, cryer_plot, cryer_reference)
 
 MODELS = ("doubly_incompressible", "compressible_matrix")
 QUASI_STATIC = {"K": 10.0, "rho_f": 1e-3, "rho_s0": 1e-3, "alpha": 1.0, "beta": 1.0, "shear": 0.5, "g0": 0.5}
@@ -34,11 +37,10 @@ def _base(kind: str, dim: int, cells: int, cross_cells: int, dt: float, t_end: f
 
 
 def pressure_times(cfg: Config, t: np.ndarray) -> np.ndarray:
-    """The times the recorded pore pressures belong to: the scheme's multiplier time in the step
-    before each output (the midpoint rule's midpoint, BDF2's step end)."""
-    from .schemes import MULTIPLIER_LAG
+    """The times the recorded pore pressures belong to (:func:`porodolfinx.schemes.multiplier_times`)."""
+    from .schemes import multiplier_times
 
-    return np.where(t > 0, t - MULTIPLIER_LAG[cfg.time.scheme] * cfg.time.dt, 0.0)
+    return multiplier_times(cfg.time.scheme, cfg.time.dt, t)
 
 
 # -- 1. Terzaghi ---------------------------------------------------------------------------
@@ -214,112 +216,12 @@ def wave_errors(cfg: Config, solution) -> dict:
             "travel_time": cfg.domain.L / ref.wave_speed}
 
 
-# -- 5. Cryer's sphere ---------------------------------------------------------------------------
-# the comparison with Cryer's series starts after CRYER_SKIP_STEPS steps (the scheme's start after
-# the sudden load) and once the drained boundary layer, sqrt(c t) thick, spans a cell (c t >= h^2):
-# before, no mesh of size h represents it, and the centre pressure is off by a few % of p0 for a
-# time h^2 / c (the compressible matrix at 6 cells per radius: -4.5, -4.5, -2.5 % at c t / a^2 =
-# 0.005, 0.010, 0.015 with densities 1e-3, -9.1, -6.6, -2.8 % with 1e-5, within 0.6 % from 0.025 in
-# both: it lasts a cell's diffusion time whatever the densities)
-CRYER_SKIP_STEPS = 3
-
-
-def cryer_comparison_start(cfg) -> float:
-    """The time from which the run is compared with Cryer's series (see :data:`CRYER_SKIP_STEPS`)."""
-    from .cryer import cryer_reference
-
-    h = cfg.sphere.radius / cfg.mesh.cells_per_radius
-    return max(CRYER_SKIP_STEPS * cfg.time.dt, h ** 2 / cryer_reference(cfg).consolidation)
-
-
+# -- 5. Cryer's sphere (its measures live with the scenario, porodolfinx.cryer) --------------------
 def cryer_config(kind: str = MODELS[0], cells: int = 8, dt: float = 0.005, time_factor: float = 0.5,
                  load: float = 1e-3):
     """Cryer's sphere (:class:`porodolfinx.cryer.CryerConfig`, its quasi-static model) with ``cells``
     per radius, steps of ``dt`` a^2 / c up to c t / a^2 = ``time_factor``."""
-    from .cryer import CryerConfig, cryer_reference
-
     cfg = CryerConfig().replace(model={"kind": kind}, mesh={"cells_per_radius": cells}, load={"traction": load})
     a2c = cfg.sphere.radius ** 2 / cryer_reference(cfg).consolidation
     steps = int(round(time_factor / dt))
     return cfg.replace(time={"dt": dt * a2c, "t_end": steps * dt * a2c})
-
-
-def cryer_peak(t: np.ndarray, p: np.ndarray) -> tuple[float, float]:
-    """(time, value) of a sampled curve's maximum: the parabola through its largest sample and
-    the two beside it (a sampled maximum alone is off by up to half a step in time)."""
-    i = int(np.argmax(p))
-    if i == 0 or i == len(p) - 1:
-        return float(t[i]), float(p[i])
-    coefficients = np.polyfit(t[i - 1:i + 2], p[i - 1:i + 2], 2)
-    if coefficients[0] >= 0:
-        return float(t[i]), float(p[i])
-    top = -coefficients[1] / (2 * coefficients[0])
-    return float(top), float(np.polyval(coefficients, top))
-
-
-def cryer_errors(cfg, series: dict) -> dict:
-    """The run against Cryer's series (:class:`porodolfinx.analytical.Cryer`) from
-    :func:`cryer_comparison_start` on: the centre pressure's largest error over p0 (at the scheme's
-    multiplier times), the surface displacement's over its drained value a S0 / (3 K_d), and the
-    Mandel-Cryer peak from the second step on: its value over p0 and its time (both from
-    :func:`cryer_peak`) beside the series'; ``first_pressure``: the centre pressure after the
-    first step over p0."""
-    from .cryer import cryer_reference
-
-    ref = cryer_reference(cfg)
-    p0 = ref.initial_pressure
-    t = np.asarray(series["t"], dtype=float)
-    tp = pressure_times(cfg, t)
-    after = t >= cryer_comparison_start(cfg) * (1 - 1e-9)
-    p, u = np.asarray(series["centre_pressure"]), np.asarray(series["surface_displacement"])
-    drained = cfg.sphere.radius * cfg.load.traction / (3 * ref.drained_bulk)
-    a2c = cfg.sphere.radius ** 2 / ref.consolidation
-    # the peak from the second step on: the sudden load's first step can overshoot on its own (the
-    # compressible matrix at dt = 0.0019 a^2/c, the defaults' dt: 1.29 p0 at the first step, then
-    # 1.03, on the series from there), and the Mandel-Cryer peak may come before c t = h^2
-    window = t >= 2 * cfg.time.dt * (1 - 1e-9)
-    peak_time, peak = cryer_peak(tp[window], p[window])
-    ref_time, ref_peak = ref.peak()
-    return {"pressure": float(np.abs(p[after] - ref.centre_pressure(tp[after])).max() / p0),
-            "displacement": float(np.abs(u[after] - ref.surface_displacement(t[after])).max() / drained),
-            "peak": peak / p0, "peak_reference": ref_peak / p0, "peak_error": abs(peak - ref_peak) / p0,
-            "peak_time": peak_time / a2c, "peak_time_reference": ref_time / a2c,
-            "peak_time_error": abs(peak_time - ref_time) / ref_time,
-            "first_pressure": float(p[1] / p0) if len(p) > 1 else float("nan"),
-            "compared_from": cryer_comparison_start(cfg) / a2c,
-            "skempton": ref.biot.skempton, "c": ref.consolidation}
-
-
-def cryer_plot(cfg, series: dict, path):
-    """Centre pressure over p0 and surface displacement over its drained value against c t / a^2,
-    the run's samples beside Cryer's series (PNG)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from .cryer import cryer_reference
-
-    ref = cryer_reference(cfg)
-    a2c = cfg.sphere.radius ** 2 / ref.consolidation
-    t = np.asarray(series["t"], dtype=float)
-    tp = pressure_times(cfg, t)
-    fine = np.linspace(max(ref.earliest_time_factor, 1e-4), t[-1] / a2c, 400) * a2c
-    drained = cfg.sphere.radius * cfg.load.traction / (3 * ref.drained_bulk)
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4), constrained_layout=True)
-    axes[0].plot(fine / a2c, ref.centre_pressure(fine) / ref.initial_pressure, "-", label="Cryer's series")
-    loaded = t > 0  # the state before the load is at rest
-    axes[0].plot(tp[loaded] / a2c, np.asarray(series["centre_pressure"])[loaded] / ref.initial_pressure, "o", ms=3,
-                 label="porodolfinx")
-    axes[0].set(xlabel="c t / a$^2$", ylabel="centre pressure / p$_0$", title="the Mandel-Cryer effect")
-    axes[1].plot(fine / a2c, ref.surface_displacement(fine) / drained, "-", label="Cryer's series")
-    axes[1].plot(t / a2c, np.asarray(series["surface_displacement"]) / drained, "o", ms=3, label="porodolfinx")
-    axes[1].set(xlabel="c t / a$^2$", ylabel="surface displacement / (a S$_0$ / 3 K$_d$)",
-                title="radial, outward positive")
-    for ax in axes:
-        ax.legend()
-        ax.grid(alpha=0.3)
-    fig.suptitle(f"Cryer's sphere: {cfg.model.kind}, {cfg.mesh.cells_per_radius} cells per radius")
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path

@@ -22,7 +22,7 @@ class StrongFormForcing(ManufacturedForcing):
     constraint at the step end)."""
 
     def residual(self, model, tests):
-        eta_s, eta_f, v_f, v_s, q = tests
+        eta_s, eta_f, v_f, v_s, q = tests.xi, tests.phi, tests.u_f, tests.u_s, tests.lam
         cfg, x, sol = model.cfg, self.x, self.solution
         m = cfg.model
         d = model.dim

@@ -63,7 +63,8 @@ def test_cryer_series_agrees_with_a_radial_finite_element_solution(kind):
 @pytest.mark.parametrize("kind", BIOT)
 def test_the_octant_follows_cryers_series(kind, comm):
     """The 3D octant (6 cells per radius, dt = 0.01 a^2 / c, up to c t / a^2 = 0.15, past the peak)
-    against Cryer's series from the third step on (and c t >= h^2: porodolfinx.verification.cryer_comparison_start): the centre pressure within 3.5 % of p0, the
+    against Cryer's series from the third step on and from c t = h^2 (porodolfinx.cryer.cryer_comparison_start):
+    the centre pressure within 3.5 % of p0, the
     surface displacement within 2 % of its drained value, the Mandel-Cryer peak within 1.5 % of p0
     and its time within 12 % (this coarse run's bounds; the default mesh's are in
     benchmarks/results/poroelastic.md). Bugs it catches (each tried): a symmetry plane left free
