@@ -47,7 +47,7 @@ def test_cryer_series_agrees_with_a_radial_finite_element_solution(kind):
     """The series against cryer_radial_fe, a finite-element solution of the same linear problem in
     (r, t), written separately (P2 displacement, P1 pressure, implicit Euler with Richardson
     extrapolation): the centre pressure within 1e-3 of p0 and the surface displacement within 1e-3
-    of its drained value a S0 / (3 K_d), at every sampled time (measured 2.7e-4 and 4.4e-5). Bug it
+    of its drained value a S0 / (3 K_d), at every sampled time (measured at most 2.7e-4 and 5.4e-5). Bug it
     catches: the surface displacement with the 1D-strain modulus M_oed in place of K_d (13 % of the
     drained value), or Skempton's B left out of p0 for compressible constituents (a factor 2)."""
     ref = Cryer(BIOT[kind], 1.0, 1e-3)
