@@ -84,7 +84,7 @@ def test_sponge_fields_describe_the_body():
     """The enclosed indicator is the body with its atrium, the dermal layer lies inside the outer
     surface (not on the atrium's lining), the canals cross the wall at their heights."""
     geo = SpongeGeometry()
-    w, a, h = 0.5 * geo.body_width, geo.atrium_half_width, geo.body_height
+    w, a = 0.5 * geo.body_width, geo.atrium_half_width
     y_canal = geo.ostium_heights()[0]
     points = {"atrium": (0.0, 1.5), "wall": (0.5 * (a + w), 1.0), "skin": (w - 0.5 * geo.dermal_thickness, 1.0),
               "lining": (a + 0.5 * geo.dermal_thickness, 1.0), "bath": (w + 0.5, 1.0),
