@@ -152,5 +152,6 @@ class ColumnBox(PeriodicBox):
     def series(self, rows: list[dict]) -> dict[str, np.ndarray]:
         """The recorded rows as arrays (loads do work, so no energy residual is formed)."""
         series = {key: np.array([r[key] for r in rows]) for key in rows[0]}
-        series["load_fraction"] = np.array([self.cfg.load.factor(t) for t in series["t"]])
+        course = Ramp(self.cfg.load.ramp)  # the loads' time course (column_conditions)
+        series["load_fraction"] = np.array([course.factor(t) for t in series["t"]])
         return series

@@ -286,12 +286,6 @@ class LoadConfig:
         _require_finite("load", self)
         _require(self.ramp >= 0.0, "load", "ramp", self.ramp, "must be >= 0 (0: the load is applied at t = 0)")
 
-    def factor(self, t: float) -> float:
-        """The fraction of the load applied at time ``t``."""
-        if self.ramp == 0.0 or t >= self.ramp:
-            return 1.0
-        return 0.5 * (1.0 - math.cos(math.pi * max(t, 0.0) / self.ramp))
-
 
 @dataclasses.dataclass(frozen=True)
 class TimeConfig:

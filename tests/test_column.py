@@ -193,7 +193,9 @@ def test_telegraph_reference_front_speed():
 
 
 def test_load_ramp_is_smooth_and_reaches_the_load():
-    cfg = Config().replace(load={"ramp": 2.0})
-    assert cfg.load.factor(0.0) == 0.0 and cfg.load.factor(2.0) == 1.0 and cfg.load.factor(5.0) == 1.0
-    assert math.isclose(cfg.load.factor(1.0), 0.5)
+    from porodolfinx.boundary import Ramp
+
+    course = Ramp(Config().replace(load={"ramp": 2.0}).load.ramp)  # the column's loads' time course
+    assert course.factor(0.0) == 0.0 and course.factor(2.0) == 1.0 and course.factor(5.0) == 1.0
+    assert math.isclose(course.factor(1.0), 0.5)
     assert np.allclose(analytical.load_fraction(np.array([0.0, 1.0, 3.0]), 2.0), [0.0, 0.5, 1.0])
