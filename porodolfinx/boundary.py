@@ -7,6 +7,7 @@ never a bare integer in a form) and a tuple of conditions, each on one marker:
 - :class:`NoSlip`: the phases' velocities vanish, u = 0 (for the solid also xi = 0: anchored);
 - :class:`FreeSlip` (and :class:`Symmetry`, a mirror plane): no normal motion, u . n = 0 (the
   solid also xi . n = 0), the tangential traction free (natural; the muscle stress enters it);
+- :class:`Axis`: the axis r = 0 of an axisymmetric body: u_r = 0, xi_r = 0 and phi_r = 0;
 - :class:`Fixed`: the solid anchored (u_s = 0, xi = 0), the fluid free slip (impermeable);
 - :class:`Open` (fluid, doubly incompressible model): the multiplier is prescribed, mu = 0, so
   the mixture may cross; inflowing water has its position as label (phi = 0), and the momentum
@@ -145,6 +146,15 @@ class Symmetry(FreeSlip):
     """A mirror plane: free slip of both phases (no flow across, no tangential traction)."""
 
     kind = "symmetry"
+
+
+@dataclasses.dataclass(frozen=True)
+class Axis(Symmetry):
+    """The axis r = 0 of an axisymmetric body (``[model] coordinates = "axisymmetric"``): no radial
+    motion of either phase and no radial label displacement, u_r = 0, xi_r = 0 and phi_r = 0 (the
+    hoop stretches R / r and the fluid's are then regular there); the axial components free."""
+
+    kind = "axis"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -292,6 +302,17 @@ class Boundary:
     def facets(self, marker: str) -> np.ndarray:
         return self.facet_tags.find(self.markers[marker])
 
+    def check_axis(self, condition: Axis) -> None:
+        """Refuse an :class:`Axis` whose facets are not on r = x[0] = 0 (collective)."""
+        facets = self.facets(condition.marker)
+        fdim = self.msh.topology.dim - 1
+        nodes = cpp.mesh.entities_to_geometry(self.msh._mesh, fdim, facets, False)  # noqa: SLF001 (0.5.2 API)
+        off = float(np.abs(self.msh.geometry.x[nodes][..., 0]).max(initial=0.0))
+        scale = max(1.0, float(np.abs(self.msh.geometry.x).max(initial=0.0)))
+        if self.msh.comm.allreduce(off, op=MPI.MAX) > 1e-10 * scale:
+            raise BoundaryError(f"[boundary] {condition.marker} = 'axis': its facets must lie on the axis r = x[0] = 0 "
+                                f"(some are {off:.3g} from it)")
+
     def tag(self, marker: str) -> int:
         return self.markers[marker]
 
@@ -351,6 +372,9 @@ class Boundary:
                 zero_on(LAYOUT.multiplier, None, facets)
                 for c in range(dim):
                     zero_on(LABEL_OF_PHASE["fluid"], c, facets)
+            if isinstance(condition, Axis):
+                self.check_axis(condition)
+                zero_on(LABEL_OF_PHASE["fluid"], 0, facets)
             for phase, kind in condition.walls():
                 # the solid label moves as the solid does: anchored (X = x) or sliding along the wall
                 fields = [VELOCITY_OF_PHASE[phase]] + ([LABEL_OF_PHASE["solid"]] if phase == "solid" else [])

@@ -25,6 +25,7 @@ from pathlib import Path
 MODEL_KINDS = ("compressible_matrix", "doubly_incompressible")
 POTENTIAL_KINDS = ("paper",)  # names of porodolfinx.potentials.POTENTIALS
 FRICTION_KINDS = ("constant", "kozeny_carman")
+COORDINATE_SYSTEMS = ("cartesian", "axisymmetric")  # [model] coordinates (porodolfinx.coordinates)
 LINEAR_SOLVERS = ("mumps", "block", "petsc_options")
 MUSCLE_KINDS = ("pulse", "travelling", "patch", "none")
 INITIAL_KINDS = ("rest", "gaussian", "mode")
@@ -90,6 +91,8 @@ class ModelConfig:
             value): the doubly incompressible model's fluid label is passive (no term depends on
             it), and a steady through-flow (a pumping sponge) moves the water many cells a step,
             where its transport is useless and ruins Newton's convergence.
+    coordinates: "cartesian" or "axisymmetric" ((r, z) on a 2D mesh of the half-plane r >= 0, a
+            body of revolution without swirl: porodolfinx.coordinates).
     """
 
     kind: str = "compressible_matrix"
@@ -104,6 +107,7 @@ class ModelConfig:
     potential: str = "paper"
     viscosity: float = 0.0
     fluid_label: str = "transported"
+    coordinates: str = "cartesian"
 
     def __post_init__(self):
         _require_finite("model", self)
@@ -119,6 +123,7 @@ class ModelConfig:
         _require(self.beta >= 0.0, "model", "beta", self.beta, "must be >= 0")
         _require(self.viscosity >= 0.0, "model", "viscosity", self.viscosity, "must be >= 0")
         _require_choice("model", "fluid_label", self.fluid_label, ("transported", "frozen"))
+        _require_choice("model", "coordinates", self.coordinates, COORDINATE_SYSTEMS)
         _require(self.fluid_label == "transported" or self.kind == "doubly_incompressible", "model", "fluid_label",
                  self.fluid_label, "can be 'frozen' only with kind = 'doubly_incompressible' (elsewhere g depends on it)")
 
@@ -524,9 +529,15 @@ class Config(SectionedConfig):
         if self.muscle.kind == "patch":
             _require(self.domain.dim >= 2, "muscle", "kind", self.muscle.kind,
                      "'patch' needs a 2D or 3D domain ([domain] dim = 2 or 3)")
+        axisymmetric = self.model.coordinates == "axisymmetric"
+        if axisymmetric:
+            _require(self.domain.dim == 2, "model", "coordinates", self.model.coordinates,
+                     f"needs [domain] dim = 2 (the (r, z) half-plane), got dim = {self.domain.dim}")
         if self.muscle.fibre:
-            _require(len(self.muscle.fibre) == self.domain.dim, "muscle", "fibre", list(self.muscle.fibre),
-                     f"must have {self.domain.dim} component(s), the [domain] dim")
+            # axisymmetric: (a_r, a_z, a_theta), the hoop direction included
+            components = 3 if axisymmetric else self.domain.dim
+            _require(len(self.muscle.fibre) == components, "muscle", "fibre", list(self.muscle.fibre),
+                     f"must have {components} component(s)" + (", (r, z, theta)" if axisymmetric else ", the [domain] dim"))
         if self.initial.kind == "mode":
             _require(2 * self.initial.mode < self.domain.cells, "initial", "mode", self.initial.mode,
                      f"must be < cells/2 = {self.domain.cells // 2} to be resolved")

@@ -225,7 +225,7 @@ class FibreMuscle:
         for fibre in self.fibres:
             if isinstance(fibre, HoopFibre):
                 continue
-            pushed = solid.F * fibre.tangent(Xmm)
+            pushed = solid.pushed_forward(fibre.tangent(Xmm))
             # the floor keeps a ring's axis (tangent 0, weight e^-36 there) finite: 0/0 otherwise
             total = total + (self.fibre_activation(fibre, Xmm)
                              * ufl.outer(pushed, pushed) / (ufl.dot(pushed, pushed) + TANGENT_FLOOR))

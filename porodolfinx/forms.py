@@ -37,6 +37,7 @@ import dataclasses
 import ufl
 
 from .config import StepperConfig
+from .coordinates import coordinates_of
 from .friction import friction_law
 from .kinematics import LabelKinematics, porosity_from_fluid_label, solid_fraction
 from .layout import LAYOUT
@@ -53,11 +54,13 @@ def quadrature_degree(cfg: StepperConfig) -> int:
     return cfg.fem.quadrature_degree or 3 * cfg.fem.degree
 
 
-def measure(kind: str, msh, cfg: StepperConfig, subdomain_data=None):
-    """``ufl.Measure(kind)`` at the model's :func:`quadrature_degree` (without it UFL estimates the
-    degree of the nonlinear integrands: hundreds of points per facet in 3D)."""
-    return ufl.Measure(kind, domain=msh, subdomain_data=subdomain_data,
-                       metadata={"quadrature_degree": quadrature_degree(cfg)})
+def measure(kind: str, msh, cfg: StepperConfig, subdomain_data=None, degree: int | None = None):
+    """The measure ``kind`` ("dx", "ds", "dS") of the model's coordinates (``[model] coordinates``:
+    2 pi r dx in axisymmetric ones, :mod:`porodolfinx.coordinates`) at the model's
+    :func:`quadrature_degree`, or ``degree`` (without one UFL estimates the degree of the nonlinear
+    integrands: hundreds of points per facet in 3D)."""
+    return coordinates_of(cfg.model.coordinates, msh).measure(
+        kind, {"quadrature_degree": degree or quadrature_degree(cfg)}, subdomain_data)
 
 
 class Fields:
@@ -139,7 +142,9 @@ class PorousModel:
         self.potential = potential_from_config(m)
         if self.doubly:
             require_pressure_free(self.potential, m.potential)
-        self.muscle = muscle if muscle is not None else NoMuscle(msh)
+        self.coords = coordinates_of(m.coordinates, msh)
+        self.coords.check_mesh()
+        self.muscle = muscle if muscle is not None else NoMuscle(msh, self.coords.tensor_dim)
         self.boundary = boundary
         self.forces = tuple(forces)
         self.dim = msh.geometry.dim
@@ -149,7 +154,7 @@ class PorousModel:
 
     # -- constitutive relations at one state --------------------------------------------
     def solid(self, f: Fields) -> LabelKinematics:
-        return LabelKinematics(f.xi)
+        return LabelKinematics(f.xi, self.coords)
 
     def label(self, f: Fields):
         """The solid label X = x + xi."""
@@ -159,7 +164,7 @@ class PorousModel:
         return self.material.reference_porosity(self.label(f))
 
     def fluid(self, f: Fields) -> LabelKinematics:
-        return LabelKinematics(f.phi)
+        return LabelKinematics(f.phi, self.coords)
 
     def porosity(self, f: Fields):
         """g: from the solid label (doubly incompressible) or the fluid label (compressible)."""
@@ -183,7 +188,7 @@ class PorousModel:
 
     def viscous_stress(self, f: Fields):
         """2 mu_f g eps(u_f), the fluid's viscous stress (``[model] viscosity``)."""
-        return 2 * self.cfg.model.viscosity * self.porosity(f) * ufl.sym(ufl.grad(f.u_f))
+        return 2 * self.cfg.model.viscosity * self.porosity(f) * ufl.sym(self.coords.grad(f.u_f))
 
     def friction_coefficient(self, f: Fields):
         """K(g) of the friction law times the material's friction factor at the label."""
@@ -228,15 +233,16 @@ class PorousModel:
         sigma, p_potential = self.stress_pressure(mid)
         s = self.muscle_stress(mid)
         K = self.friction_coefficient(mid)
-        H_s, H_f = self.solid(mid).H, self.fluid(mid).H
+        H_s, H_f = self.solid(mid).transport, self.fluid(mid).transport
+        grad, tensor = self.coords.grad, self.coords.tensor  # with the hoop terms in axisymmetric coordinates
 
         F = (ufl.inner(rates.fluid_momentum - K * (mid.u_s - mid.u_f), v_f)
-             - ufl.inner(self.rho_f * g * ufl.outer(mid.u_f, mid.u_f), ufl.grad(v_f))
+             - ufl.inner(self.rho_f * g * tensor(ufl.outer(mid.u_f, mid.u_f)), grad(v_f))
              + ufl.inner(rates.solid_momentum - K * (mid.u_f - mid.u_s), v_s)
-             - ufl.inner(rs * ufl.outer(mid.u_s, mid.u_s), ufl.grad(v_s))
-             + ufl.inner(sigma + s, ufl.grad(v_s))) * dx
+             - ufl.inner(rs * tensor(ufl.outer(mid.u_s, mid.u_s)), grad(v_s))
+             + ufl.inner(sigma + s, grad(v_s))) * dx
         if self.cfg.model.viscosity > 0:
-            F += ufl.inner(self.viscous_stress(mid), ufl.grad(v_f)) * dx
+            F += ufl.inner(self.viscous_stress(mid), grad(v_f)) * dx
         for force in self.forces:
             on_fluid, on_solid = force.densities(self, mid)
             F -= (ufl.inner(on_fluid, v_f) + ufl.inner(on_solid, v_s)) * dx
@@ -264,7 +270,10 @@ class PorousModel:
         f = Fields.of(w)
         fluid = self.rho_f * self.porosity(f) * f.u_f
         solid = self.solid_density(f) * f.u_s
-        return [fluid[i] * self.dx for i in range(self.dim)], [solid[i] * self.dx for i in range(self.dim)]
+        # a component that vanishes by symmetry (the radial one of a body of revolution) is 0 exactly
+        kept = self.coords.momentum_components()
+        return ([(fluid[i] if i in kept else 0 * fluid[i]) * self.dx for i in range(self.dim)],
+                [(solid[i] if i in kept else 0 * solid[i]) * self.dx for i in range(self.dim)])
 
     def momentum_scale_form(self, w):
         """int rho_f g |u_f| + rho_s |u_s|: the gross momentum, a scale for conservation checks."""
@@ -297,9 +306,9 @@ class PorousModel:
         slip = f.u_f - f.u_s
         dissipation = self.friction_coefficient(f) * ufl.inner(slip, slip)
         if self.cfg.model.viscosity > 0:
-            dissipation = dissipation + ufl.inner(self.viscous_stress(f), ufl.grad(f.u_f))
+            dissipation = dissipation + ufl.inner(self.viscous_stress(f), self.coords.grad(f.u_f))
         dissipation = dissipation * self.dx
-        power = -ufl.inner(self.muscle_stress(f), ufl.grad(f.u_s))
+        power = -ufl.inner(self.muscle_stress(f), self.coords.grad(f.u_s))
         for force in self.external_forces():
             on_fluid, on_solid = force.densities(self, f)
             power = power + ufl.inner(on_fluid, f.u_f) + ufl.inner(on_solid, f.u_s)

@@ -3,7 +3,8 @@
 On the fixed Eulerian mesh the solid is tracked by its label X(t, x) = x + xi(t, x)
 (docs/formulation.md, section 1, paper `evolution_X`). Everything material follows from grad X:
 
-    H = grad X = I + grad xi          (inverse deformation gradient)
+    H = grad X = I + grad xi          (inverse deformation gradient; in axisymmetric coordinates
+                                       3 x 3 with the hoop stretch R / r, porodolfinx.coordinates)
     F = H^-1,  b = F F^T              (Finger tensor, `b_def`)
     J = det F = 1 / det H
     rho_s = rho_s0(X) det H           (`cons_law_elastic`, `rho_g_1_D`)
@@ -25,9 +26,11 @@ def identity(u) -> ufl.core.expr.Expr:
 
 @dataclasses.dataclass(frozen=True)
 class LabelKinematics:
-    """Kinematic quantities of a label field X = x + displacement."""
+    """Kinematic quantities of a label field X = x + displacement, in the ``coordinates``
+    (:mod:`porodolfinx.coordinates`; None: Cartesian)."""
 
     displacement: ufl.core.expr.Expr
+    coordinates: object = None
 
     def __post_init__(self):
         dim = ufl.domain.extract_unique_domain(self.displacement).geometric_dimension()
@@ -37,8 +40,25 @@ class LabelKinematics:
 
     @property
     def H(self):
-        """grad X, the inverse deformation gradient."""
+        """grad X, the inverse deformation gradient (3 x 3 with the hoop stretch R / r in
+        axisymmetric coordinates)."""
+        if self.coordinates is None or not self.coordinates.axisymmetric:
+            return self.transport
+        return self.coordinates.identity() + self.coordinates.grad(self.displacement)
+
+    @property
+    def transport(self):
+        """The gradient of the label's components in the mesh's coordinates, I + grad xi, which
+        transports it: d_t X + (grad X) u = 0 (`evolution_X`; in axisymmetric coordinates the
+        meridional 2 x 2 gradient of (R, Z))."""
         return identity(self.displacement) + ufl.grad(self.displacement)
+
+    def pushed_forward(self, reference_direction):
+        """F a0 for a reference direction a0 (embedded in the tensors' space: (r, z, 0) for a
+        meridional direction in axisymmetric coordinates)."""
+        if self.coordinates is not None:
+            reference_direction = self.coordinates.vector(reference_direction)
+        return self.F * reference_direction
 
     @property
     def det_H(self):

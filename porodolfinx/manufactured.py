@@ -38,7 +38,7 @@ from petsc4py import PETSc
 
 from .config import Config
 from .driver import Driver
-from .forms import Fields, Rates
+from .forms import Fields, Rates, measure
 from .kinematics import identity
 from .materials import UniformMaterial
 from .muscle import LabelMuscle
@@ -204,8 +204,12 @@ class ManufacturedBox(Scenario):
         return Schedule(dt=self.cfg.time.dt, t_end=self.steps * self.cfg.time.dt, steps=self.steps,
                         output_every=self.steps)
 
+    def mesh(self, comm):
+        """The box of the run (:func:`box_mesh`; a subclass may take another domain)."""
+        return box_mesh(self.cfg.domain.dim, self.cells, comm)
+
     def build(self, comm):
-        msh = box_mesh(self.cfg.domain.dim, self.cells, comm)
+        msh = self.mesh(comm)
         stepper = self.stepper = TimeStepper(self.cfg, msh, forcing=self.forcing(self.solution, msh),
                                              muscle=LabelMuscle(self.cfg.muscle, self.cfg.domain, msh))
         x = ufl.SpatialCoordinate(msh)
@@ -225,7 +229,7 @@ class ManufacturedBox(Scenario):
         exact_end = solution.fields(x, fem.Constant(msh, PETSc.ScalarType(stepper.t)))
         t_lam = stepper.t - stepper.scheme.multiplier_lag * self.cfg.time.dt
         exact_mid = solution.fields(x, fem.Constant(msh, PETSc.ScalarType(t_lam)))
-        dx = ufl.dx(domain=msh, metadata={"quadrature_degree": 4 * self.cfg.fem.degree + 2})
+        dx = measure("dx", msh, self.cfg, degree=4 * self.cfg.fem.degree + 2)
         errors = {}
         for (name, h), e in zip(Fields.of(stepper.w).items(), exact_end.values()):
             if name == LAYOUT.multiplier:
@@ -235,10 +239,10 @@ class ManufacturedBox(Scenario):
 
 
 def run_manufactured(cfg: Config, cells: int, steps: int, solution: ManufacturedSolution | None = None,
-                     comm: MPI.Comm = MPI.COMM_WORLD, forcing: type = None) -> ManufacturedRun:
-    """Run :class:`ManufacturedBox`; raises :class:`porodolfinx.timestepping.SolverError` if it
-    stops early."""
-    scenario = ManufacturedBox(cfg, cells, steps, solution or ManufacturedSolution(), forcing)
+                     comm: MPI.Comm = MPI.COMM_WORLD, forcing: type = None, box: type = None) -> ManufacturedRun:
+    """Run :class:`ManufacturedBox` (or its subclass ``box``); raises
+    :class:`porodolfinx.timestepping.SolverError` if it stops early."""
+    scenario = (box or ManufacturedBox)(cfg, cells, steps, solution or ManufacturedSolution(), forcing)
     result = Driver(scenario, comm, progress=False).run()
     if not result.completed:
         raise SolverError(result.message)

@@ -80,7 +80,7 @@ def fibre_stress(tension, reference_direction, solid):
     """
     import ufl
 
-    pushed = solid.F * reference_direction
+    pushed = solid.pushed_forward(reference_direction)
     direction = pushed / ufl.sqrt(ufl.dot(pushed, pushed))
     return tension * ufl.outer(direction, direction)
 
@@ -153,10 +153,10 @@ class NoMuscle:
     """No active stress (the passive benchmarks): s = 0, as a zero constant tensor, so that the
     muscle's terms stay in the forms with the same structure as a muscle's."""
 
-    def __init__(self, msh):
+    def __init__(self, msh, tensor_dim: int | None = None):
         from dolfinx import fem
 
-        dim = msh.geometry.dim
+        dim = tensor_dim or msh.geometry.dim  # 3 in axisymmetric coordinates (porodolfinx.coordinates)
         self.zero = fem.Constant(msh, np.zeros((dim, dim)))
 
     def update(self, t: float) -> None:

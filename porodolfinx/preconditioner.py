@@ -487,14 +487,14 @@ class BlockPreconditioner:
         # = 0 (c the rate's factor of the new level, theta the new level's weight in the evaluated
         # state; midpoint: 1/dt and 1/2)
         lag = self.scheme.new_weight / self.scheme.new_coefficient(dt)
-        phi_eliminated = -lag * model.fluid(mid).H * d_uf  # the transport of delta phi left out
+        phi_eliminated = -lag * model.fluid(mid).transport * d_uf  # the transport of delta phi left out
         if self.label_transport:
             # in the variable y = -delta xi / lag (the u_s slot of the trial function) the update
             # is exact and local: delta u_s = H^-1 (y + lag grad y u_s) (solid_velocity_of)
             xi_eliminated = -lag * d_us
             d_us = self.solid_velocity_of(model, mid, d_us)
         else:  # the transport of delta xi left out: delta xi = -lag H delta u_s
-            xi_eliminated = -lag * model.solid(mid).H * d_us
+            xi_eliminated = -lag * model.solid(mid).transport * d_us
         labels_only = LAYOUT.vector(dim, dict(xi=d_xi, phi=d_phi))
         form = ufl.replace(J, {trial: labels_only, test: LAYOUT.vector(dim, dict(xi=eta_s, phi=eta_f))})
         velocity_rows = LAYOUT.vector(dim, dict(u_f=v_f, u_s=v_s))
@@ -515,7 +515,7 @@ class BlockPreconditioner:
         """The solid velocity increment H^-1 (y + lag grad y u_s) of the transported-label
         variable y = -delta xi / lag (lag = theta / c; `evolution_X` linearised)."""
         lag = self.scheme.new_weight / self.scheme.new_coefficient(model.dt)
-        return ufl.inv(model.solid(mid).H) * (y + lag * ufl.grad(y) * mid.u_s)
+        return ufl.inv(model.solid(mid).transport) * (y + lag * ufl.grad(y) * mid.u_s)
 
     def _velocity_transform_forms(self, model, W, mid: Fields):
         """(B, M): int v_s . (H^-1 (y + lag grad y u_s)) and the u_s mass matrix, so that
@@ -535,7 +535,7 @@ class BlockPreconditioner:
                                                    if hasattr(force, "fluid_drag"))
         a_s = model.solid_density(mid) * rate
         kappa = theta * model.friction_coefficient(mid)
-        e = theta ** 2 / rate * longitudinal_modulus(model.cfg.model, model.dim) * model.stiffness(mid)
+        e = theta ** 2 / rate * longitudinal_modulus(model.cfg.model, model.coords.tensor_dim) * model.stiffness(mid)
         viscous = model.cfg.model.viscosity > 0
         # the viscous stress 2 mu_f g eps(u_f) on a compression wave: 2 mu_f g k^2
         v = theta * 2 * model.cfg.model.viscosity * g if viscous else 0

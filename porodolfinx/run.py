@@ -9,7 +9,7 @@ from __future__ import annotations
 from mpi4py import MPI
 
 from .column import ColumnBox
-from .config import Config
+from .config import Config, ConfigError
 from .driver import Driver
 from .interval import FemSolution1D, PeriodicBox
 
@@ -23,6 +23,10 @@ def solve_interval(cfg: Config, comm: MPI.Comm = MPI.COMM_WORLD, progress: bool 
     with the last good state when the run stops early) and ``timeseries.csv`` (rewritten at every
     output time) go; ``restart``, ``stop``, ``stop_after_steps``: see :class:`porodolfinx.driver.Driver`.
     """
+    if cfg.model.coordinates != "cartesian":
+        raise ConfigError(f"[model] coordinates = {cfg.model.coordinates!r}: the box of `porodolfinx run` (periodic, or a "
+                          "column on x in [-L, L]) has no axis; it is Cartesian. Bodies of revolution: `porodolfinx "
+                          "sneeze` ([sponge] coordinates) and `porodolfinx cryer` ([sphere] coordinates)")
     scenario = PeriodicBox(cfg) if cfg.domain.periodic else ColumnBox(cfg)
     result = Driver(scenario, comm, outdir=outdir, progress=progress, restart=restart, stop=stop,
                     stop_after_steps=stop_after_steps).run()

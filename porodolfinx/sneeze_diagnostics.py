@@ -44,7 +44,7 @@ class SneezeDiagnostics:
         self.stepper = stepper
         model, msh = stepper.model, sponge.mesh
         dx = model.dx
-        dx_volume = ufl.dx(domain=msh, metadata={"quadrature_degree": VOLUME_QUADRATURE_DEGREE[msh.geometry.dim]})
+        dx_volume = measure("dx", msh, model.cfg, degree=VOLUME_QUADRATURE_DEGREE[msh.geometry.dim])
         markers = sponge.markers
         dS = measure("dS", msh, model.cfg, sponge.facet_tags)
         ds = measure("ds", msh, model.cfg, sponge.facet_tags)

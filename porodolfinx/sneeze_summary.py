@@ -121,7 +121,7 @@ class FrontSampler(Export):
         self.probe = PointProbe(msh, points)
         Q = fem.FunctionSpace(msh, ("DG", 1))
         self.rate = fem.Function(Q)
-        self.expression = fem.Expression(-ufl.div(Fields.of(sc.stepper.w).u_s), Q.element.interpolation_points())
+        self.expression = fem.Expression(-sc.stepper.model.coords.div(Fields.of(sc.stepper.w).u_s), Q.element.interpolation_points())
 
     def at_output(self, driver) -> None:
         sc = self.scenario
