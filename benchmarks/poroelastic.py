@@ -80,7 +80,33 @@ STUDIES = {
                 ["pressure", "displacement", "peak_error", "peak_time_error"]),
     "cryer_dt": ("cryer", {"cells": 8, "time_factor": 0.25}, "dt", [0.02, 0.01, 0.005],
                  ["pressure", "displacement", "peak_error", "peak_time_error"]),
+    # the same sphere in axisymmetric coordinates: the (r, z) quarter disc
+    "cryer_axisymmetric_h": ("cryer", {"dt": 0.005, "time_factor": 0.25, "coordinates": "axisymmetric"}, "cells",
+                             [4, 6, 8, 16], ["pressure", "displacement", "peak_error", "peak_time_error"]),
+    "cryer_axisymmetric_dt": ("cryer", {"cells": 8, "time_factor": 0.25, "coordinates": "axisymmetric"}, "dt",
+                              [0.02, 0.01, 0.005], ["pressure", "displacement", "peak_error", "peak_time_error"]),
 }
+SIDE_BY_SIDE = ("cryer_h", "cryer_axisymmetric_h", 8)  # the octant and the quarter disc at 8 cells per radius
+
+
+def side_by_side(tables: dict) -> list[str]:
+    """Cryer's sphere in 3D and in (r, z) beside the series, at the same mesh size and dt."""
+    octant, disc, cells = SIDE_BY_SIDE
+    lines = [f"\n## Cryer's sphere: the 3D octant and the axisymmetric (r, z) quarter disc beside the series\n",
+             f"{cells} cells per radius, dt = 0.005 a^2/c, up to c t/a^2 = 0.25. Errors over p0 (pressure, peak) "
+             "and the drained displacement; the peak's value over p0 and its time in a^2/c.\n",
+             "| model | run | unknowns | centre pressure error | displacement error | peak / p0 | series peak / p0 "
+             "| peak error | peak time | series peak time | seconds |", "|---" * 11 + "|"]
+    for kind in v.MODELS:
+        for study, label in ((octant, "3D octant"), (disc, "axisymmetric (r, z)")):
+            table = tables.get(f"{study} {kind}")
+            row = next((r for r in table["rows"] if r["cells"] == cells), None) if table else None
+            if row is None:
+                continue
+            lines.append(f"| {kind} | {label} | {row['unknowns']} | {row['pressure']:.3e} | {row['displacement']:.3e} "
+                         f"| {row['peak']:.4f} | {row['peak_reference']:.4f} | {row['peak_error']:.3e} "
+                         f"| {row['peak_time']:.4f} | {row['peak_time_reference']:.4f} | {row['seconds']:.1f} |")
+    return lines
 
 
 def main() -> None:
@@ -135,6 +161,7 @@ def main() -> None:
                 order = table["orders"][k][i]
                 cells += [f"{row[k]:.3e}", "" if order is None else f"{order:.2f}"]
             lines.append(f"| {row[refined]} | " + " | ".join(cells) + f" | {row['seconds']:.1f} |")
+    lines += side_by_side(tables)
     (RESULTS / f"{stem}.md").write_text("\n".join(lines) + "\n")
 
 

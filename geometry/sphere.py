@@ -2,8 +2,8 @@
 section r, z >= 0 (2D: the meridian half-plane of a body of revolution).
 
 The octant's spherical face is marked ``surface``, its three cut planes ``symmetry`` (mirror
-planes, normal to the coordinate axes); in 2D the arc is ``surface`` and the two straight edges
-``symmetry``. Markers are named constants (:class:`SphereMarkers`); sizes and ids are arguments;
+planes, normal to the coordinate axes); in 2D the arc is ``surface``, the edge on r = x = 0
+``axis`` (the axis of revolution) and the one on z = y = 0 ``symmetry`` (the equator). Markers are named constants (:class:`SphereMarkers`); sizes and ids are arguments;
 the model is built on rank 0 and distributed to all ranks.
 """
 
@@ -28,9 +28,10 @@ class SphereMarkers:
     body: int = 1
     surface: int = 11
     symmetry: int = 12
+    axis: int = 13
 
     def facet_names(self) -> dict[str, int]:
-        return {"surface": self.surface, "symmetry": self.symmetry}
+        return {"surface": self.surface, "symmetry": self.symmetry, "axis": self.axis}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -69,14 +70,17 @@ def build_sphere_octant(comm: MPI.Comm, radius: float, cells_per_radius: int, di
             box = occ.addRectangle(0.0, 0.0, 0.0, radius, radius)
         body, _ = occ.intersect([(dim, ball)], [(dim, box)])
         occ.synchronize()
-        surface, symmetry = [], []
+        surface, symmetry, axis = [], [], []
         for _, tag in gmsh.model.getBoundary(body, oriented=False):
             centre = gmsh.model.occ.getCenterOfMass(dim - 1, tag)
             on_plane = min(abs(c) for c in centre[:dim]) < 1e-10 * radius
-            (symmetry if on_plane else surface).append(tag)
+            on_axis = dim == 2 and abs(centre[0]) < 1e-10 * radius
+            (axis if on_axis else symmetry if on_plane else surface).append(tag)
         gmsh.model.addPhysicalGroup(dim, [tag for _, tag in body], markers.body)
         gmsh.model.addPhysicalGroup(dim - 1, surface, markers.surface)
         gmsh.model.addPhysicalGroup(dim - 1, symmetry, markers.symmetry)
+        if axis:
+            gmsh.model.addPhysicalGroup(dim - 1, axis, markers.axis)
         # the size on the model's own points, not gmsh's global options: those outlive the model
         # and would coarsen the next mesh built in the process (a sponge meshed after this sphere
         # had 1.5 cells across its wall instead of 3.3)

@@ -6,8 +6,11 @@ throughout; the surface drains, the outer shell consolidates and squeezes the co
 centre pressure first RISES above p0 (the Mandel-Cryer effect) before it decays. The reference
 is Cryer's series (:class:`porodolfinx.analytical.Cryer`).
 
-The model runs on the octant x, y, z >= 0 (geometry/sphere.py): the three cut planes are mirror
-planes (:class:`porodolfinx.boundary.Symmetry`), the surface is drained and loaded
+The model runs on the octant x, y, z >= 0 (geometry/sphere.py; ``[sphere] coordinates =
+"cartesian"``): the three cut planes are mirror planes (:class:`porodolfinx.boundary.Symmetry`);
+or, with ``coordinates = "axisymmetric"``, on the quarter disc r, z >= 0 of the meridian
+half-plane (:mod:`porodolfinx.coordinates`), the axis r = 0 an :class:`porodolfinx.boundary.Axis`
+and the equator z = 0 a mirror line. The surface is drained and loaded
 (:class:`porodolfinx.boundary.Loaded`, a sudden :class:`porodolfinx.boundary.Ramp`). Both models:
 the pore pressure is the multiplier mu (doubly incompressible) or the projected p = dV/dg
 (compressible matrix). The model has inertia; the default densities (1e-3) make its elastic
@@ -32,7 +35,7 @@ import numpy as np
 from dolfinx import fem
 from mpi4py import MPI
 
-from .boundary import Boundary, Loaded, Ramp, Symmetry
+from .boundary import Axis, Boundary, Loaded, Ramp, Symmetry
 from .config import (FemConfig, ModelConfig, SectionedConfig, SolverConfig, TIME_SCHEMES, _require, _require_choice,
                      _require_finite, require_multiple_of_dt)
 from .diagnostics import StateValue, integral
@@ -44,7 +47,7 @@ from .scenario import Scenario, Schedule
 from .schemes import multiplier_times
 from .timestepping import TimeStepper
 
-COORDINATES = ("cartesian",)
+COORDINATES = ("cartesian", "axisymmetric")  # [sphere] coordinates: the 3D octant, the (r, z) quarter disc
 
 
 # -- configuration -------------------------------------------------------------------------
@@ -63,7 +66,7 @@ class CryerModelSection(ModelConfig):
 @dataclasses.dataclass(frozen=True)
 class SphereSection:
     """The sphere: ``radius`` (units of the model's lengths) and the coordinate system:
-    "cartesian" (the 3D octant)."""
+    "cartesian" (the 3D octant) or "axisymmetric" (the quarter disc of the (r, z) half-plane)."""
 
     radius: float = 1.0
     coordinates: str = "cartesian"
@@ -155,6 +158,10 @@ class CryerConfig(SectionedConfig):
     solver: CryerSolverSection = CryerSolverSection()
 
     def __post_init__(self):
+        _require(self.model.coordinates in ("cartesian", self.sphere.coordinates), "model", "coordinates",
+                 self.model.coordinates, f"is set by [sphere] coordinates (here {self.sphere.coordinates!r})")
+        # the stepper reads the model's coordinates: the sphere's choice (frozen: set once, here)
+        object.__setattr__(self, "model", dataclasses.replace(self.model, coordinates=self.sphere.coordinates))
         _require(self.model.K > 0.0 or self.model.friction != "constant", "model", "K", self.model.K,
                  "must be > 0 for Cryer's consolidation")
         _require(self.model.kind == "doubly_incompressible" or self.model.beta > 0.0, "model", "beta",
@@ -198,10 +205,13 @@ class CryerSphere(Scenario):
         from geometry.sphere import build_sphere_octant
 
         cfg = self.cfg
-        self.say("meshing the octant")
-        sphere = build_sphere_octant(comm, cfg.sphere.radius, cfg.mesh.cells_per_radius, dim=3)
+        axisymmetric = cfg.sphere.coordinates == "axisymmetric"
+        self.say("meshing the (r, z) quarter disc" if axisymmetric else "meshing the octant")
+        sphere = build_sphere_octant(comm, cfg.sphere.radius, cfg.mesh.cells_per_radius, dim=2 if axisymmetric else 3)
         msh = self.msh = sphere.msh
         conditions = [Symmetry("symmetry"), Loaded("surface", traction=cfg.load.traction, course=Ramp(0.0))]
+        if axisymmetric:
+            conditions.append(Axis("axis"))
         self.boundary = Boundary(msh, sphere.facet_tags, sphere.markers.facet_names(), conditions)
         self.stepper = TimeStepper(cfg, msh, boundary=self.boundary)
         self._surface = fem.form(self.boundary.settlement_form(self.stepper.w, "surface"))
@@ -238,7 +248,8 @@ class CryerSphere(Scenario):
     def describe(self) -> str:
         ref = cryer_reference(self.cfg)
         a2c = self.cfg.sphere.radius ** 2 / ref.consolidation
-        return (f"Cryer's sphere (octant), {self.cfg.model.kind}, {self.cfg.mesh.cells_per_radius} cells per radius, "
+        part = "(r, z) quarter disc" if self.cfg.sphere.coordinates == "axisymmetric" else "octant"
+        return (f"Cryer's sphere ({part}), {self.cfg.model.kind}, {self.cfg.mesh.cells_per_radius} cells per radius, "
                 f"dt = {self.cfg.time.dt / a2c:.3g} a^2/c, up to c t/a^2 = {self.cfg.time.t_end / a2c:.3g}")
 
     def finish(self, outdir: Path, series: dict) -> list[Path]:
@@ -339,7 +350,8 @@ def cryer_plot(cfg, series: dict, path):
     for ax in axes:
         ax.legend()
         ax.grid(alpha=0.3)
-    fig.suptitle(f"Cryer's sphere: {cfg.model.kind}, {cfg.mesh.cells_per_radius} cells per radius")
+    part = "axisymmetric (r, z)" if cfg.sphere.coordinates == "axisymmetric" else "3D octant"
+    fig.suptitle(f"Cryer's sphere, {part}: {cfg.model.kind}, {cfg.mesh.cells_per_radius} cells per radius")
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path

@@ -218,10 +218,12 @@ def wave_errors(cfg: Config, solution) -> dict:
 
 # -- 5. Cryer's sphere (its measures live with the scenario, porodolfinx.cryer) --------------------
 def cryer_config(kind: str = MODELS[0], cells: int = 8, dt: float = 0.005, time_factor: float = 0.5,
-                 load: float = 1e-3):
+                 load: float = 1e-3, coordinates: str = "cartesian"):
     """Cryer's sphere (:class:`porodolfinx.cryer.CryerConfig`, its quasi-static model) with ``cells``
-    per radius, steps of ``dt`` a^2 / c up to c t / a^2 = ``time_factor``."""
-    cfg = CryerConfig().replace(model={"kind": kind}, mesh={"cells_per_radius": cells}, load={"traction": load})
+    per radius, steps of ``dt`` a^2 / c up to c t / a^2 = ``time_factor``, in the ``coordinates``
+    ("cartesian": the octant; "axisymmetric": the (r, z) quarter disc)."""
+    cfg = CryerConfig().replace(model={"kind": kind}, mesh={"cells_per_radius": cells}, load={"traction": load},
+                                sphere={"coordinates": coordinates})
     a2c = cfg.sphere.radius ** 2 / cryer_reference(cfg).consolidation
     steps = int(round(time_factor / dt))
     return cfg.replace(time={"dt": dt * a2c, "t_end": steps * dt * a2c})

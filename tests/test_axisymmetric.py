@@ -130,15 +130,23 @@ def energy_residual(dt: float, comm) -> dict:
         dissipation, power = stepper.step_rates()
         work += dt * (power - dissipation)
     end = stepper.diagnostics()
+    on_axis = 0.0
+    for field in ("xi", "phi", "u_f", "u_s"):  # the radial component on the axis
+        space, dofs = stepper.collapsed[field]
+        points = space.tabulate_dof_coordinates()
+        radial = np.asarray(dofs).reshape(-1, 2)[np.isclose(points[:, 0], 0.0), 0]
+        on_axis = max(on_axis, float(np.abs(stepper.w.x.array[radial]).max(initial=0.0)))
     return dict(residual=(end["E"] - E0 - work) / abs(work), solid_drift=(stepper.integral(solid) - solid0) / solid0,
-                gross=end["M_gross"], axial=end["M_1"], radial=end["M"])
+                gross=end["M_gross"], axial=end["M_1"], radial=end["M"], on_axis=comm.allreduce(on_axis, op=MPI.MAX))
 
 
 def test_closed_cylinder_energy_balance_second_order_in_dt():
     """A closed cylinder, its muscle (hoop component included) contracting: E(t) - E(0) = muscle
     work - dissipation to O(dt^2) (the residual falls at least 3.5 times as dt halves), the solid
-    volume 2 pi int (1 - g) r dr dz kept to 1e-7, and the radial momentum of the body of revolution
-    identically zero."""
+    volume 2 pi int (1 - g) r dr dz kept to 1e-7, the radial momentum of the body of revolution
+    identically zero, and on the axis u_r = xi_r = phi_r = 0 exactly (the Axis condition; without
+    it the hoop energy holds them near 0 only, 5e-3 to 1e-2 here, and the energy residual no longer
+    falls with dt)."""
     coarse, fine = (energy_residual(dt, COMM) for dt in (0.1, 0.05))
     if COMM.rank == 0:
         print({k: (coarse[k], fine[k]) for k in coarse})
@@ -146,6 +154,7 @@ def test_closed_cylinder_energy_balance_second_order_in_dt():
     assert abs(coarse["residual"]) / abs(fine["residual"]) >= 3.5, (coarse, fine)
     assert abs(fine["solid_drift"]) <= 1e-7
     assert fine["radial"] == 0.0
+    assert fine["on_axis"] == 0.0
 
 
 @pytest.mark.fast

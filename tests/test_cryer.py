@@ -108,3 +108,51 @@ def test_cryer_command_writes_its_series_and_refuses_bad_input(shared_tmp_path, 
     refused = shared_tmp_path / "refused"
     assert_refused([["cryer", bad, "--output", refused], ["validate", bad, "--for", "cryer"]],
                    ["[load] traction", "0.0", "nonzero"], comm, capsys, refused)
+
+
+@pytest.mark.fast
+@pytest.mark.parametrize("kind", BIOT)
+def test_the_axisymmetric_quarter_disc_follows_cryers_series(kind, comm):
+    """The same sphere in axisymmetric coordinates (the (r, z) quarter disc, [sphere] coordinates =
+    "axisymmetric"; 8 cells per radius, dt = 0.005 a^2 / c, up to c t / a^2 = 0.15): the centre
+    pressure within 2 % of p0 from the comparison's start, the Mandel-Cryer peak within 1 % of p0,
+    the surface displacement within 0.5 % of its drained value (measured 0.93 / 0.90 %, 0.23 /
+    0.75 %, 0.16 / 0.17 %, doubly incompressible / compressible matrix; the octant's at the same
+    mesh and dt: benchmarks/results/poroelastic.md). Bug it catches (tried): the boundary measure
+    weighted r instead of 2 pi r (the load is then 1 / (2 pi) of its value: the displacement 62 %
+    and 76 % off). Leaving the Axis condition out passes: the hoop energy int (u_r / r)^2 r dr
+    holds u_r near 0 on the axis by itself (test_axisymmetric.py checks the condition itself)."""
+    from porodolfinx.cryer import run_cryer
+    from porodolfinx.verification import cryer_config, cryer_errors
+
+    cfg = cryer_config(kind, cells=8, dt=0.005, time_factor=0.15, coordinates="axisymmetric")
+    result = run_cryer(cfg, comm=comm, progress=False)
+    assert result.completed, result.message
+    errors = cryer_errors(cfg, result.series)
+    assert errors["pressure"] < 0.02, errors
+    assert errors["peak_error"] < 0.01, errors
+    assert errors["displacement"] < 0.005, errors
+    assert errors["peak"] > 1.05, errors
+
+
+@pytest.mark.fast
+def test_cryer_command_takes_the_coordinates_from_the_sphere_section(shared_tmp_path, comm, capsys):
+    """The same TOML as the octant's plus ``[sphere] coordinates = "axisymmetric"`` runs the (r, z)
+    quarter disc (its XDMF is 2D, its undrained pressure p0 = S0); a [model] coordinates that
+    contradicts the sphere's is refused (exit 2, naming both)."""
+    from porodolfinx.cli import main
+
+    config = shared_tmp_path / "cryer_rz.toml"
+    write_shared(comm, config, '[sphere]\ncoordinates = "axisymmetric"\n[mesh]\ncells_per_radius = 4\n'
+                 '[time]\ndt = 0.24\nt_end = 0.48\n')
+    out = shared_tmp_path / "out_rz"
+    assert main(["cryer", str(config), "--output", str(out), "--quiet"]) == 0
+    comm.Barrier()
+    series = read_timeseries(out / "timeseries.csv")
+    assert 0.9e-3 < series["centre_pressure"][1] < 1.3e-3
+    assert 'coordinates = "axisymmetric"' in (out / "config.toml").read_text()
+    bad = shared_tmp_path / "bad_rz.toml"
+    write_shared(comm, bad, '[model]\ncoordinates = "axisymmetric"\n')
+    refused = shared_tmp_path / "refused_rz"
+    assert_refused([["cryer", bad, "--output", refused]], ["[model] coordinates", "[sphere] coordinates"], comm,
+                   capsys, refused)
