@@ -15,33 +15,37 @@
 # against it, the ostia close, and a contraction wave runs up the wall from the base towards the
 # osculum while the osculum reopens: the water leaves through the osculum. Then everything relaxes.
 #
-# Model (doubly incompressible, docs/formulation.md, sections 2 and 5), on the fixed bath box B, for
-# the solid label X = x + xi, velocities u_f, u_s and the multiplier mu:
+# Model (doubly incompressible, docs/formulation.md, sections 2, 5 and 7), on the fixed bath B, for
+# the solid label X = x + xi, velocities u_f, u_s and the multiplier mu. The default 2D sponge is a
+# body of revolution: its meridian half-plane (r, z), the axis at r = 0, every integral weighted
+# 2 pi r (volumes in mm^3 of the whole sponge) and every gradient with its hoop term
+# (porodolfinx/coordinates.py):
 #
 # $$ d_t(\rho_f g u_f) + \nabla\cdot(\rho_f g u_f\otimes u_f) = -g\nabla\mu + \nabla\cdot(2\mu_f g\,\varepsilon(u_f)) + K(X,g,t)(u_s-u_f) + f_p $$
-# $$ d_t(\rho_s u_s) + \nabla\cdot(\rho_s u_s\otimes u_s) = -(1-g)\nabla\mu + \nabla\cdot(\sigma_e + s) + K(X,g,t)(u_f-u_s) - f_p + f_h + f_\theta $$
+# $$ d_t(\rho_s u_s) + \nabla\cdot(\rho_s u_s\otimes u_s) = -(1-g)\nabla\mu + \nabla\cdot(\sigma_e + s) + K(X,g,t)(u_f-u_s) - f_p $$
 # $$ \nabla\cdot(g u_f + (1-g) u_s) = 0, \qquad d_t X + \nabla X\, u_s = 0 $$
 #
-# with $1-g = (1-g_0(X))\det\nabla X$, $\rho_s = \rho_{s0}(X)\det\nabla X$, tissue values
+# in cylindrical components: $(\nabla\cdot T)_r = \partial_r T_{rr} + \partial_z T_{rz} + (T_{rr} - T_{\theta\theta})/r$,
+# $\nabla\cdot w = r^{-1}\partial_r (r w_r) + \partial_z w_z$, and $\nabla X$ carries the hoop stretch $R/r$.
+# With $1-g = (1-g_0(X))\det\nabla X$, $\rho_s = \rho_{s0}(X)\det\nabla X$, tissue values
 # of $g_0$, $\rho_{s0}$ and stiffness inside the body and a trace of solid in the bath
 # (a smooth indicator $\chi(X)$ of the body in label space), Kozeny-Carman friction times a
 # field of the label (canals more permeable; the dermis and the osculum's opening closing like
-# valves), the water's viscosity $\mu_f$, the wall's fibre stress
-# $s = \chi(X)\sum_i T_i(t)\, c_i(t,X)\, w_i(X)\, a_i\otimes a_i$ ($c_i$ the contraction front),
-# the ring's in-plane pull $f_h = -T_o w_o(X)\,\mathrm{sign}(x)/R$, the pump $f_p = K v_p(X)$ and the
-# hoop stiffness of the axisymmetric sponge the section stands for,
-# $f_\theta = -\det\nabla X\, E\,\kappa(X)\,(x_0 - X_0)/R(X)^2\, e_0$ (Young's modulus $E$ times the
-# stiffness field $\kappa$, $R = \max(|X_0|, 0.25\,\mathrm{mm})$; without it the ring bends the whole wall).
+# valves), the water's viscosity $\mu_f$, the fibre stress
+# $s = \chi(X)\sum_i T_i(t)\, c_i(t,X)\, w_i(X)\, a_i\otimes a_i$ ($c_i$ the contraction front; the wall's
+# meridional tracts, and the osculum's ring as a hoop fibre, $a = e_\theta$) and the pump $f_p = K v_p(X)$.
+# (The plane section, `[sponge] coordinates = "cartesian"`, replaces the ring by an in-plane pull and
+# borrows a hoop stiffness: porodolfinx/hoop.py.)
 # Weak form: find $(\xi, u_f, u_s, \mu)$ (P2, P2, P2, P1) such that for all test functions,
-# with BDF2 (L-stable: the steps are thousands of elastic times),
+# with BDF2 (L-stable: the steps are thousands of elastic times) and $dV = 2\pi r\,dr\,dz$,
 #
 # $$ \int \frac{3 (\rho_f g u_f)^{n+1} - 4 (\rho_f g u_f)^n + (\rho_f g u_f)^{n-1}}{2\Delta t}\cdot v_f
-#    - \rho_f g u_f\otimes u_f : \nabla v_f + g\nabla\mu\cdot v_f - K(u_s-u_f)\cdot v_f - f_p\cdot v_f\,dx
-#    + \int_{top} \rho_f g (u_f\cdot n)(u_f\cdot v_f)\,ds + \dots = 0, $$
-# $$ \int (g u_f + (1-g) u_s)^{n+1}\cdot\nabla q\,dx = 0 . $$
+#    - \rho_f g u_f\otimes u_f : \nabla v_f + g\nabla\mu\cdot v_f - K(u_s-u_f)\cdot v_f - f_p\cdot v_f\,dV
+#    + \int_{top} \rho_f g (u_f\cdot n)(u_f\cdot v_f)\,dA + \dots = 0, $$
+# $$ \int (g u_f + (1-g) u_s)^{n+1}\cdot\nabla q\,dV = 0 . $$
 #
 # Boundaries: no slip on the substrate (the sponge is attached), free slip on the bath's
-# sides, the bath top open ($\mu = 0$).
+# sides, the bath top open ($\mu = 0$), the axis ($u_r = \xi_r = 0$).
 
 # +
 import argparse
@@ -60,7 +64,7 @@ parser.add_argument("--quick", action="store_true", help="coarse mesh, one short
 parser.add_argument("--output", type=Path, default=Path("output") / "sneeze_demo")
 args, _ = parser.parse_known_args()
 
-cfg = SneezeConfig()  # physical defaults: a 2 mm x 2.5 mm body in a 6 mm x 5 mm bath, three cycles
+cfg = SneezeConfig()  # physical defaults: a 2 mm wide, 2.5 mm high body of revolution in a 6 mm x 5 mm bath, three cycles
 if args.quick:  # one cycle, its phases shortened (the wall's front at 8 um/s)
     cfg = cfg.replace(mesh=dict(size_factor=3.0), time=dict(dt=20.0), output=dict(interval=20.0),
                       protocol=dict(cycles=1, rest_s=40.0, osculum_contraction_s=40.0, inflation_s=100.0,
@@ -90,13 +94,14 @@ series = result.series
 assert result.completed, result.message
 check = volume_check(series, cfg.protocol)  # over the first wall contraction
 cycles = cycle_outcomes(series, cfg.protocol, cfg.sponge.opening_area)
+unit = cfg.sponge.volume_unit
 if MPI.COMM_WORLD.rank == 0:
     for c in cycles:
-        print(f"cycle {c['cycle']}: sponge volume {c['inflation_volume_increase']:+.4f} mm^2 (per mm depth) while "
-              f"the osculum is constricted, -{c['contraction_volume_decrease']:.4f} mm^2 in the "
+        print(f"cycle {c['cycle']}: sponge volume {c['inflation_volume_increase']:+.4f} {unit} while "
+              f"the osculum is constricted, -{c['contraction_volume_decrease']:.4f} {unit} in the "
               f"contraction, {100 * c['osculum_share']:.0f} % of it out through the osculum; peak excurrent speed "
               f"{c['peak_excurrent_speed_um_s']:.1f} um/s")
-    print(f"tissue: -{check.shrinkage:.4f} mm^2, water that left it {check.water_left:.4f} ({100 * check.mismatch:+.1f} %); "
+    print(f"tissue: -{check.shrinkage:.4f} {unit}, water that left it {check.water_left:.4f} ({100 * check.mismatch:+.1f} %); "
           f"solid volume drift {check.solid_drift:.2e}")
 assert all(c["osculum_share"] > 0.8 for c in cycles)
 if cfg.pump.enabled:  # pumping against the constricted osculum inflates the sponge, which stays inflated

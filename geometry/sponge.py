@@ -4,11 +4,15 @@ The sponge is a body of tissue on the substrate (the bath's bottom) with a centr
 atrium that opens to the water through the osculum at the top. The bath is the box
 around it. Lengths in mm.
 
-2D: a vertical section, x across, y up; 3D: a square prism body (z up) with a square
-atrium. Straight-sided primitives keep every region's mesh volume equal to its CAD
+2D: a vertical section, x across, y up: by default the meridian half-plane (r, z) of a body of
+revolution (``coordinates = "axisymmetric"``: r = x >= 0, the axis at x = 0, marked ``axis``), or
+a plane section (``"cartesian"``); 3D (z up): a square prism body with a square atrium (``shape =
+"prism"``), or a cylinder with a cylindrical atrium (``"cylinder"``), the body of revolution the
+axisymmetric section stands for. Straight-sided primitives keep every region's mesh volume equal to its CAD
 volume. Muscle fibres are gmsh curves embedded in the mesh: vertical tracts along the
 mid-wall, the osculum ring around the top of the atrium (in 2D its section: a point in
-each lip, whose hoop tension pulls the lip towards the axis). The same parameters give
+each lip: in axisymmetric coordinates a true hoop fibre, its stress T e_theta (x) e_theta; in a
+plane section a pull towards the axis). The same parameters give
 the analytic fibre curves and the smooth fields that the model evaluates at the solid
 label: the body indicator; the incurrent canals (ostia) through the wall, bands of
 tissue more permeable than the rest (a 2D section cut through a canal network: a canal
@@ -18,7 +22,8 @@ atrium together, the sponge's size as it is observed.
 
 With ``mirror`` only the part x_i >= 0 of every horizontal axis is modelled (a half in
 2D, a quarter in 3D), the cut planes marked ``symmetry`` (mirror planes: free slip for
-both phases); the body, its canals and its fibres are symmetric under those mirrors.
+both phases); the body, its canals and its fibres are symmetric under those mirrors. The
+axisymmetric section is always the half r >= 0 (``mirror`` does not apply).
 
 Markers are named constants (:class:`Markers`); the builders take every size and
 id as an argument, build on rank 0 and distribute the mesh to all ranks.
@@ -33,7 +38,7 @@ import numpy as np
 from mpi4py import MPI
 
 from porodolfinx.config import ConfigError
-from porodolfinx.fibres import HoopFibre, RingFibre, SegmentFibre
+from porodolfinx.fibres import HoopFibre, RingFibre, SegmentFibre, SheetFibre
 
 try:  # the C library may be missing where only the analytic parts are used
     import gmsh
@@ -58,10 +63,11 @@ class Markers:
     wall_fibres: int = 15
     osculum_fibres: int = 16
     symmetry: int = 17
+    axis: int = 18
 
     def facet_names(self) -> dict[str, int]:
         return {name: getattr(self, name) for name in ("substrate", "bath_walls", "bath_top", "osculum",
-                                                      "wall_fibres", "osculum_fibres", "symmetry")}
+                                                      "wall_fibres", "osculum_fibres", "symmetry", "axis")}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -82,7 +88,12 @@ class SpongeGeometry:
     body_grading, fibre_grading: distances over which the size grows from h_body (beyond
     body_layer) and from h_fibre (beyond half a wall thickness from a fibre) to h_bath;
     transition: width (mm) of the smooth body indicator;
-    mirror: model only x_i >= 0 (each horizontal axis) with mirror planes: 1/2 (2D), 1/4 (3D).
+    mirror: model only x_i >= 0 (each horizontal axis) with mirror planes: 1/2 (2D), 1/4 (3D);
+    coordinates: 2D "axisymmetric" (the default: the (r, z) half-plane of a body of revolution,
+    volumes in mm^3) or "cartesian" (a plane section, areas per mm of depth); 3D "cartesian" (""
+    chooses these defaults by ``dim``);
+    shape: 3D "prism" (square body and atrium) or "cylinder" (round body and atrium, the
+    axisymmetric sponge's 3D body; the bath stays a square box); in 2D the section is the same.
     """
 
     dim: int = 2
@@ -105,13 +116,23 @@ class SpongeGeometry:
     fibre_grading: float = 3.75
     transition: float = 0.1
     mirror: bool = False
+    coordinates: str = ""
+    shape: str = "prism"
 
     def __post_init__(self):
+        if not self.coordinates:  # the default of the dimension (frozen: set once, here)
+            object.__setattr__(self, "coordinates", "axisymmetric" if self.dim == 2 else "cartesian")
+
         def need(ok: bool, key: str, allowed: str):
             if not ok:
-                raise GeometryError(f"[geometry] {key} = {getattr(self, key)!r}: {allowed}")
+                raise GeometryError(f"[sponge] {key} = {getattr(self, key)!r}: {allowed}")
 
         need(self.dim in (2, 3), "dim", "must be 2 or 3")
+        need(self.coordinates in ("axisymmetric", "cartesian"), "coordinates", "must be 'axisymmetric' or 'cartesian'")
+        need(self.dim == 2 or self.coordinates == "cartesian", "coordinates",
+             "must be 'cartesian' in 3D (a 3D body of revolution: shape = 'cylinder')")
+        need(self.shape in ("prism", "cylinder"), "shape", "must be 'prism' or 'cylinder'")
+        need(self.dim == 3 or self.shape == "prism", "shape", "applies to 3D bodies only (leave it 'prism' in 2D)")
         for key in ("body_width", "body_height", "wall_thickness", "base_thickness", "ostium_width", "bath_width",
                     "bath_height", "lip_depth", "h_fibre", "h_body", "h_bath", "h_surface", "dermal_thickness", "body_layer", "body_grading",
                     "fibre_grading", "transition"):
@@ -138,33 +159,86 @@ class SpongeGeometry:
         return [lo + (hi - lo) * (k + 1) / (self.ostia + 1) for k in range(self.ostia)]
 
     @property
+    def axisymmetric(self) -> bool:
+        """The (r, z) half-plane of a body of revolution (2D, ``coordinates = "axisymmetric"``)."""
+        return self.coordinates == "axisymmetric"
+
+    @property
+    def round(self) -> bool:
+        """A body of revolution: axisymmetric, or the 3D cylinder; its horizontal fields depend on
+        the distance from the axis."""
+        return self.axisymmetric or self.shape == "cylinder"
+
+    @property
+    def half_only(self) -> bool:
+        """Whether only x_i >= 0 is meshed: with ``mirror``, and always in (r, z)."""
+        return self.mirror or self.axisymmetric
+
+    @property
     def copies(self) -> int:
-        """Mirror images of the modelled part that make the whole bath (1 without ``mirror``)."""
-        return 2 ** (self.dim - 1) if self.mirror else 1
+        """Mirror images of the modelled part that make the whole bath (1 without ``mirror``, and in
+        (r, z), whose 2 pi r measure integrates the whole body of revolution)."""
+        return 2 ** (self.dim - 1) if self.mirror and not self.axisymmetric else 1
+
+    def _cross_section(self, half_width: float) -> float:
+        """The horizontal cross-section of a body of this half-width: pi w^2 round, (2 w)^(d-1)
+        square (2D plane: the width)."""
+        if self.round:
+            return np.pi * half_width ** 2
+        return (2 * half_width) ** (self.dim - 1)
+
+    @property
+    def bath_cross_section(self) -> float:
+        """The bath's cross-section: the axisymmetric bath is the cylinder of radius bath_width / 2;
+        the 3D bath is a square box for either shape."""
+        if self.axisymmetric:
+            return np.pi * (0.5 * self.bath_width) ** 2
+        return self.bath_width ** (self.dim - 1)
 
     @property
     def volume(self) -> float:
-        """Volume of the bath box (area in 2D), the CAD volume of the whole mesh (of the
-        modelled part with ``mirror``)."""
-        return self.bath_width ** (self.dim - 1) * self.bath_height / self.copies
+        """Volume of the bath (2D plane: its area), the CAD volume of the whole mesh (of the
+        modelled part with ``mirror``; in (r, z) the whole body of revolution)."""
+        return self.bath_cross_section * self.bath_height / self.copies
 
     @property
     def body_volume(self) -> float:
-        """CAD volume (area) of the tissue, canals included: body minus atrium (of the modelled part)."""
-        w, a, d = self.body_width, 2 * self.atrium_half_width, self.dim
+        """CAD volume (plane: area) of the tissue, canals included: body minus atrium (of the modelled part)."""
         atrium_depth = self.body_height - self.base_thickness
-        return (w ** (d - 1) * self.body_height - a ** (d - 1) * atrium_depth) / self.copies
+        return (self._cross_section(0.5 * self.body_width) * self.body_height
+                - self._cross_section(self.atrium_half_width) * atrium_depth) / self.copies
 
     @property
     def opening_area(self) -> float:
-        """CAD area (2D: width) of the osculum's opening, the atrium's cross-section at the top,
+        """CAD area (plane: width) of the osculum's opening, the atrium's cross-section at the top,
         of the whole sponge (the osculum's volumes are reported for the whole sponge)."""
-        return (2 * self.atrium_half_width) ** (self.dim - 1)
+        return self._cross_section(self.atrium_half_width)
 
     @property
     def enclosed_volume(self) -> float:
-        """CAD volume (area) inside the body's outer surface, atrium included (of the modelled part)."""
-        return self.body_width ** (self.dim - 1) * self.body_height / self.copies
+        """CAD volume (plane: area) inside the body's outer surface, atrium included (of the modelled part)."""
+        return self._cross_section(0.5 * self.body_width) * self.body_height / self.copies
+
+    @property
+    def volume_unit(self) -> str:
+        """What the sponge's volumes are in: mm^3, or in a plane section mm^2 (per mm of depth)."""
+        return "mm^2 (per mm of depth)" if self.dim == 2 and not self.axisymmetric else "mm^3"
+
+    def horizontal_radius(self, X, ops=None):
+        """The distance of the label X from the vertical axis (in 2D |X_0|), for the round body."""
+        squares = X[0] ** 2 + (X[1] ** 2 if self.dim == 3 else 0) + 1e-30
+        return squares ** 0.5  # UFL and numpy alike (the ``ops`` only step)
+
+    def horizontal_inside(self, X, ops, half_width: float):
+        """The smooth indicator of the body's horizontal cross-section of ``half_width``: |x_i| <
+        half_width for each horizontal axis (square), or the distance from the axis below it (round)."""
+        inside = self.interval_indicator(ops)
+        if self.round and self.dim == 3:
+            return inside(None, half_width, self.horizontal_radius(X, ops))
+        value = 1
+        for i in range(self.dim - 1):
+            value = value * inside(-half_width, half_width, X[i])
+        return value
 
     # -- fibres -------------------------------------------------------------------------
     def fibres(self) -> list:
@@ -175,10 +249,14 @@ class SpongeGeometry:
         bottom, top = 0.5 * self.base_thickness, h - 0.5 * self.lip_depth
         lip = h - self.lip_depth
         if self.dim == 2:
-            # the section of the osculum ring: a point in each lip, its hoop tension a pull to the axis
-            return [SegmentFibre((-mid, bottom), (-mid, top), "wall"),
-                    SegmentFibre((mid, bottom), (mid, top), "wall"),
-                    HoopFibre((0.0, lip), mid, "osculum")]
+            # the section of the osculum ring: a point in each lip (r, z: its hoop stress; plane: a
+            # pull to the axis); in (r, z) a tract stands for the sheet of tracts at its radius
+            tracts = [SegmentFibre((mid, bottom), (mid, top), "wall")]
+            if not self.axisymmetric:
+                tracts.insert(0, SegmentFibre((-mid, bottom), (-mid, top), "wall"))
+            return tracts + [HoopFibre((0.0, lip), mid, "osculum")]
+        if self.shape == "cylinder":  # the axisymmetric sponge's fibres: a sheet of tracts, the ring
+            return [RingFibre((0.0, 0.0, lip), mid, "osculum"), SheetFibre(mid, bottom, top, "wall")]
         ring = 0.5 * (a * np.sqrt(2.0) + w)  # a circle inside the square wall ring
         fibres = [RingFibre((0.0, 0.0, lip), ring, "osculum")]
         for sx, sy in ((1, 0), (-1, 0), (0, 1), (0, -1)):
@@ -203,22 +281,19 @@ class SpongeGeometry:
     def enclosed_indicator(self, X, ops):
         """Smooth indicator of the volume inside the body's outer surface (tissue and atrium)."""
         inside = self.interval_indicator(ops)
-        w = 0.5 * self.body_width
-        value = inside(None, self.body_height, X[self.dim - 1])
-        for i in range(self.dim - 1):
-            value = value * inside(-w, w, X[i])
-        return value
+        return inside(None, self.body_height, X[self.dim - 1]) * self.horizontal_inside(X, ops, 0.5 * self.body_width)
 
     def canal_indicator(self, X, ops):
         """Smooth indicator of the incurrent canals: bands through the wall at
-        :meth:`ostium_heights` (3D: tubes along x, centred in y, and along y, centred in x)."""
+        :meth:`ostium_heights` (in (r, z) and the 3D cylinder annular slots; the 3D prism: tubes
+        along x, centred in y, and along y, centred in x)."""
         inside = self.interval_indicator(ops)
         half = 0.5 * self.ostium_width
         vertical = X[self.dim - 1]
         total = 0
         for y in self.ostium_heights():
             band = inside(y - half, y + half, vertical)
-            if self.dim == 2:
+            if self.dim == 2 or self.shape == "cylinder":  # (r, z) and the cylinder: annular slots
                 total = total + band
             else:
                 across_x, across_y = inside(-half, half, X[1]), inside(-half, half, X[0])
@@ -230,9 +305,7 @@ class SpongeGeometry:
         outer surface (sides and top, not the atrium's lining or the substrate)."""
         inside = self.interval_indicator(ops)
         w, d = 0.5 * self.body_width - self.dermal_thickness, self.dermal_thickness
-        core = inside(None, self.body_height - d, X[self.dim - 1])
-        for i in range(self.dim - 1):
-            core = core * inside(-w, w, X[i])
+        core = inside(None, self.body_height - d, X[self.dim - 1]) * self.horizontal_inside(X, ops, w)
         return self.body_indicator(X, ops) * (1 - core)
 
     def ostia_field_indicators(self, X, ops, fields: int) -> list:
@@ -248,26 +321,33 @@ class SpongeGeometry:
     def atrium_footprint(self, X, ops):
         """Smooth indicator of the atrium's horizontal cross-section, at any height (the pump
         acts outside it: in the walls)."""
-        inside = self.interval_indicator(ops)
-        a = self.atrium_half_width
-        value = 1
-        for i in range(self.dim - 1):
-            value = value * inside(-a, a, X[i])
-        return value
+        return self.horizontal_inside(X, ops, self.atrium_half_width)
 
 
 def _modelled_fibres(geo: SpongeGeometry) -> list:
     """The fibres that lie in the modelled part (with ``mirror``: x_i >= 0 horizontally)."""
-    if not geo.mirror:
+    if not geo.half_only:
         return geo.fibres()
     horizontal = slice(0, geo.dim - 1)
-    return [f for f in geo.fibres() if isinstance(f, (RingFibre, HoopFibre))
+    return [f for f in geo.fibres() if isinstance(f, (RingFibre, HoopFibre, SheetFibre))
             or (np.min(f.start[horizontal]) >= 0 and np.min(f.end[horizontal]) >= 0)]
+
+
+SHEET_TRACTS = 8  # vertical lines embedded in the 3D cylinder's sheet of tracts (whole circle)
+
+
+def _sheet_lines(geo: SpongeGeometry, sheet: SheetFibre) -> list[tuple[tuple, tuple]]:
+    """The vertical lines on a sheet of tracts that the mesh embeds (refined around), in the modelled part."""
+    count = SHEET_TRACTS // 4 + 1 if geo.mirror else SHEET_TRACTS
+    span = 0.5 * np.pi if geo.mirror else 2 * np.pi * (1 - 1 / SHEET_TRACTS)
+    angles = np.linspace(0.0, span, count)
+    return [((sheet.radius * np.cos(t), sheet.radius * np.sin(t), sheet.bottom),
+             (sheet.radius * np.cos(t), sheet.radius * np.sin(t), sheet.top)) for t in angles]
 
 
 def _hoop_points(geo: SpongeGeometry, fibre) -> list[tuple]:
     """The section points of a hoop in the modelled part."""
-    return [p for p in fibre.points() if not geo.mirror or p[0] >= 0]
+    return [p for p in fibre.points() if not geo.half_only or p[0] >= 0]
 
 
 def _build_model(geo: SpongeGeometry, markers: Markers) -> list[int]:
@@ -277,7 +357,7 @@ def _build_model(geo: SpongeGeometry, markers: Markers) -> list[int]:
     W, H = geo.bath_width, geo.bath_height
     w, a, h = 0.5 * geo.body_width, geo.atrium_half_width, geo.body_height
     # with mirror planes the boxes start on them (the cuts may reach across: they only remove)
-    low_bath, low_body, low_atrium = (0.0, 0.0, 0.0) if geo.mirror else (-0.5 * W, -w, -a)
+    low_bath, low_body, low_atrium = (0.0, 0.0, 0.0) if geo.half_only else (-0.5 * W, -w, -a)
     span = (lambda low, half: half - low)  # noqa: E731  (extent from low to +half)
     if d == 2:
         bath = occ.addRectangle(low_bath, 0, 0, span(low_bath, 0.5 * W), H)
@@ -294,15 +374,26 @@ def _build_model(geo: SpongeGeometry, markers: Markers) -> list[int]:
         _, children = occ.fragment([(2, bath)], body + osculum + fibre_curves)
     else:
         bath = occ.addBox(low_bath, low_bath, 0, span(low_bath, 0.5 * W), span(low_bath, 0.5 * W), H)
-        outer = occ.addBox(low_body, low_body, 0, span(low_body, w), span(low_body, w), h)
-        cuts = [(3, occ.addBox(-a, -a, geo.base_thickness, 2 * a, 2 * a, h - geo.base_thickness))]
-        body, _ = occ.cut([(3, outer)], cuts, removeObject=True, removeTool=True)
-        osculum = [(2, occ.addRectangle(low_atrium, low_atrium, h, span(low_atrium, a), span(low_atrium, a)))]
+        if geo.shape == "cylinder":
+            outer = occ.addCylinder(0, 0, 0, 0, 0, h, w)
+            cuts = [(3, occ.addCylinder(0, 0, geo.base_thickness, 0, 0, h - geo.base_thickness, a))]
+            body, _ = occ.cut([(3, outer)], cuts, removeObject=True, removeTool=True)
+            osculum = [(2, occ.addDisk(0, 0, h, a, a))]
+            if geo.mirror:  # the quarter x, y >= 0 of the round body and its opening
+                body, _ = occ.intersect(body, [(3, occ.addBox(0, 0, 0, w, w, h))])
+                osculum, _ = occ.intersect(osculum, [(2, occ.addRectangle(0, 0, h, a, a))])
+        else:
+            outer = occ.addBox(low_body, low_body, 0, span(low_body, w), span(low_body, w), h)
+            cuts = [(3, occ.addBox(-a, -a, geo.base_thickness, 2 * a, 2 * a, h - geo.base_thickness))]
+            body, _ = occ.cut([(3, outer)], cuts, removeObject=True, removeTool=True)
+            osculum = [(2, occ.addRectangle(low_atrium, low_atrium, h, span(low_atrium, a), span(low_atrium, a)))]
         fibre_curves = []
         for f in _modelled_fibres(geo):
             if isinstance(f, RingFibre):
                 arc = (0.0, 0.5 * np.pi) if geo.mirror else (0.0, 2 * np.pi)
                 fibre_curves.append((1, occ.addCircle(*f.centre, f.radius, angle1=arc[0], angle2=arc[1])))
+            elif isinstance(f, SheetFibre):
+                fibre_curves += [(1, occ.addLine(occ.addPoint(*lo), occ.addPoint(*hi))) for lo, hi in _sheet_lines(geo, f)]
             else:
                 fibre_curves.append((1, occ.addLine(occ.addPoint(*f.start), occ.addPoint(*f.end))))
         _, children = occ.fragment([(3, bath)], body + osculum + fibre_curves)
@@ -318,7 +409,8 @@ def _tag_entities(geo: SpongeGeometry, markers: Markers, body: list[int]) -> dic
     gmsh.model.addPhysicalGroup(d, body, markers.body)
     gmsh.model.addPhysicalGroup(d, bath, markers.bath)
     W, H, h, a = geo.bath_width, geo.bath_height, geo.body_height, geo.atrium_half_width
-    groups = {"substrate": [], "bath_walls": [], "bath_top": [], "osculum": [], "symmetry": []}
+    groups = {"substrate": [], "bath_walls": [], "bath_top": [], "osculum": [], "symmetry": [], "axis": []}
+    cut = "axis" if geo.axisymmetric else "symmetry"  # the plane x = 0 of a modelled half
     fibre_curves = {"wall": [], "osculum": []}  # (dim, tag): curves, or the points of a hoop
     tol = 1e-5 * max(W, H)  # OCC pads bounding boxes
     for _, tag in gmsh.model.getEntities(d - 1):
@@ -332,8 +424,8 @@ def _tag_entities(geo: SpongeGeometry, markers: Markers, body: list[int]) -> dic
         elif any(abs(xmin[i] + 0.5 * W) < tol and abs(xmax[i] + 0.5 * W) < tol
                  or abs(xmin[i] - 0.5 * W) < tol and abs(xmax[i] - 0.5 * W) < tol for i in range(d - 1)):
             groups["bath_walls"].append(tag)
-        elif geo.mirror and any(abs(xmin[i]) < tol and abs(xmax[i]) < tol for i in range(d - 1)):
-            groups["symmetry"].append(tag)
+        elif geo.half_only and any(abs(xmin[i]) < tol and abs(xmax[i]) < tol for i in range(d - 1)):
+            groups[cut].append(tag)
         elif (abs(xmin[vertical] - h) < tol and abs(xmax[vertical] - h) < tol
               and all(xmin[i] > -a - tol and xmax[i] < a + tol for i in range(d - 1))):
             groups["osculum"].append(tag)

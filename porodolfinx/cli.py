@@ -206,7 +206,8 @@ def build_parser() -> argparse.ArgumentParser:
         p.set_defaults(func=func)
         return p
 
-    dim_help = ("2D section (default) or the 3D quarter model (defaults: porodolfinx/presets/sneeze_3d.toml; its "
+    dim_help = ("2D: the axisymmetric (r, z) section (default; [sponge] coordinates = 'cartesian' for a plane "
+                "section), or 3D: the quarter model (defaults: porodolfinx/presets/sneeze_3d.toml; its "
                 "three cycles took 1 h 23 min on 2 ranks of a shared 2-core machine, "
                 "benchmarks/results/sneeze_3d_protocol.json)")
 

@@ -13,7 +13,9 @@ f(t) the front's position (travelling at the group's speed) and l its width; 1 w
 has no front. A plane section cannot carry a ring's hoop stress (its direction is normal to the
 plane): there the ring is a :class:`HoopFibre`, a point in each lip, whose tension T pulls the
 tissue towards the axis with the ring's in-plane resultant, the force density T w / R (Laplace's
-law, R the ring's radius). Stresses in units of the tissue modulus. Every
+law, R the ring's radius). In axisymmetric coordinates (r, z) the same :class:`HoopFibre` is the
+ring itself: its stress T c w e_theta (x) e_theta acts in the hoop direction
+(:mod:`porodolfinx.coordinates`), and its pull on the lip is the hoop term of the divergence. Stresses in units of the tissue modulus. Every
 function accepts numpy arrays (shape (dim, N)) or UFL vectors.
 """
 
@@ -88,6 +90,53 @@ class SegmentFibre:
         if ops is _Numpy:
             return np.outer(t_vec, np.ones(np.shape(X)[1]))
         return ops.vector([float(c) for c in t_vec])
+
+
+@dataclasses.dataclass(frozen=True)
+class SheetFibre:
+    """A cylindrical sheet of vertical tracts (3D): every tract at distance ``radius`` (mm) from the
+    vertical axis through the origin, from height ``bottom`` to ``top`` (mm): the 3D body of
+    revolution's counterpart of the tract of an axisymmetric section (r, z), which stands for such
+    a sheet. Its tangent is vertical, its arclength the height above ``bottom``."""
+
+    radius: float
+    bottom: float
+    top: float
+    group: str
+
+    def __post_init__(self):
+        if not (self.radius > 0 and self.top > self.bottom):
+            raise ValueError(f"[fibres] {self.group} sheet: radius {self.radius!r}, from {self.bottom!r} to "
+                             f"{self.top!r}: need radius > 0 and top > bottom")
+
+    @property
+    def start(self) -> tuple:
+        """The foot of the sheet's tract in the plane y = 0 (x > 0), where it is sampled."""
+        return (self.radius, 0.0, self.bottom)
+
+    @property
+    def end(self) -> tuple:
+        return (self.radius, 0.0, self.top)
+
+    def _height(self, X, ops):
+        return ops.min_value(ops.max_value(X[2], self.bottom), self.top)
+
+    def distance2(self, X):
+        ops = _ops(X)
+        rho = ops.sqrt(X[0] ** 2 + X[1] ** 2 + 1e-30)
+        return (rho - self.radius) ** 2 + (X[2] - self._height(X, ops)) ** 2
+
+    def distance_numpy(self, point) -> float:
+        return float(np.sqrt(self.distance2(np.asarray(point, float).reshape(-1, 1))[0]))
+
+    def arclength(self, X):
+        return self._height(X, _ops(X)) - self.bottom
+
+    def tangent(self, X):
+        ops = _ops(X)
+        if ops is _Numpy:
+            return np.outer([0.0, 0.0, 1.0], np.ones(np.shape(X)[1]))
+        return ops.vector([0.0, 0.0, 1.0])
 
 
 @dataclasses.dataclass(frozen=True)
@@ -221,11 +270,16 @@ class FibreMuscle:
         import ufl
 
         Xmm = self.scale * X
+        hoop = solid.coordinates.hoop if solid.coordinates is not None else None
         total = 0
         for fibre in self.fibres:
             if isinstance(fibre, HoopFibre):
-                continue
-            pushed = solid.pushed_forward(fibre.tangent(Xmm))
+                if hoop is None:  # a plane section: the ring pulls through hoop_force
+                    continue
+                tangent = hoop  # (r, z): a true hoop fibre, s = T c w e_theta (x) e_theta (F e_theta ~ e_theta)
+            else:
+                tangent = fibre.tangent(Xmm)
+            pushed = solid.pushed_forward(tangent)
             # the floor keeps a ring's axis (tangent 0, weight e^-36 there) finite: 0/0 otherwise
             total = total + (self.fibre_activation(fibre, Xmm)
                              * ufl.outer(pushed, pushed) / (ufl.dot(pushed, pushed) + TANGENT_FLOOR))

@@ -7,6 +7,12 @@ is stretched in the hoop direction by r / R, and its hoop stress holds the wall:
 decays within about sqrt(R t) of it (t the wall's thickness), as in the 3D sponge.
 :class:`HoopStiffness` adds that energy to the section, a potential force of the
 Lagrange-d'Alembert principle whose energy enters E (its power is dE/dt, not ``muscle_power``).
+
+It is a stand-in for the plane section only (``[sponge] coordinates = "cartesian"``): the
+axisymmetric (r, z) section, the 2D default, has the hoop strain R / r in its kinematics
+(:mod:`porodolfinx.coordinates`) and does not use it. How far the stand-in is from the
+axisymmetric model: tests/test_sneeze.py::test_ring_constricts_the_tip_without_bending_the_whole_wall
+and the README's table of the ring and the wall.
 """
 
 from __future__ import annotations

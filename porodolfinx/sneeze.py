@@ -24,7 +24,7 @@ from mpi4py import MPI
 
 from geometry.sponge import Markers, build_sponge_mesh
 
-from .boundary import Boundary, FreeSlip, NoSlip, Open, Symmetry
+from .boundary import Axis, Boundary, FreeSlip, NoSlip, Open, Symmetry
 from .config import StepperConfig
 from .diagnostics import StateValue
 from .driver import Driver, RunResult
@@ -208,6 +208,7 @@ def stepper_config(cfg: SneezeConfig, units: Units) -> StepperConfig:
         model=dict(kind="doubly_incompressible", g0=m.g0_body, rho_f=1.0,
                    rho_s0=m.tissue_density / m.water_density * (1 - m.g0_body), K=units.friction(K_body),
                    alpha=1.0, beta=0.0, shear=m.shear_ratio, friction="kozeny_carman", fluid_label="frozen",
+                   coordinates=cfg.sponge.coordinates,
                    viscosity=m.water_viscosity / (units.stress * units.time) if m.viscous_water else 0.0),
         time=dict(t_end=cfg.end_time / units.time, dt=cfg.time.dt / units.time, scheme=cfg.time.scheme,
                   substep_levels=cfg.time.substep_levels),
@@ -221,12 +222,15 @@ WALLS = {"no_slip": NoSlip, "free_slip": FreeSlip}  # the [boundary] wall kinds
 
 def sneeze_boundary(msh, sponge, section) -> Boundary:
     """The ``[boundary]`` choices: substrate and walls for both phases, the top for the water (open,
-    or a wall), the solid sliding along the top; mirror planes of a mirrored model."""
+    or a wall), the solid sliding along the top; mirror planes of a mirrored model, the axis of an
+    axisymmetric one."""
     both = ("fluid", "solid")
     top = Open("bath_top") if section.bath_top == "open" else WALLS[section.bath_top]("bath_top", ("fluid",))
     conditions = [WALLS[section.substrate]("substrate", both), WALLS[section.bath_walls]("bath_walls", both),
                   top, FreeSlip("bath_top", ("solid",))]
-    if sponge.geometry.mirror:  # mirror planes: no flow across, no tangential traction
+    if sponge.geometry.axisymmetric:  # u_r = xi_r = 0 on the axis
+        conditions.append(Axis("axis", both))
+    elif sponge.geometry.mirror:  # mirror planes: no flow across, no tangential traction
         conditions.append(Symmetry("symmetry", both))
     return Boundary(msh, sponge.facet_tags, sponge.markers.facet_names(), conditions)
 
@@ -304,10 +308,11 @@ class Sneeze(Scenario):
         self.valves = SpongeValves(msh, geo, cfg.protocol, self.protocol, self.units.time,
                                    canal_factor=1.0 / m.canal_permeability_ratio)
         material = dataclasses.replace(material, friction_field=self.valves)
-        forces = [self.muscle] if self.muscle.has_hoops else []
+        plane = geo.dim == 2 and not geo.axisymmetric  # a plane section borrows the ring's pull and hoop stiffness
+        forces = [self.muscle] if self.muscle.has_hoops and plane else []
         model = self.core.model  # the potential's small-strain moduli, in units of the tissue modulus
         young = young_modulus(model.alpha + model.beta * (1 - model.g0), model.shear)
-        if geo.dim == 2 and m.hoop_stiffness and young > 0:
+        if plane and m.hoop_stiffness and young > 0:
             forces.append(HoopStiffness(young, radius_floor=0.5 * geo.atrium_half_width))
         if cfg.protocol.osculum_closure > 0:
             forces.append(OsculumPlug(msh, geo, self.tissue, self.valves.osculum, cfg.protocol.osculum_closure,
@@ -318,7 +323,7 @@ class Sneeze(Scenario):
             self.pump = ChoanocytePump(geo, self.tissue, cfg.pump.speed * um_per_s)
             forces.append(self.pump)
         closed = cfg.boundary.bath_top != "open"  # then mu is defined up to a constant: pin it
-        corner = [0.0 if geo.mirror else -0.5 * geo.bath_width] * (geo.dim - 1) + [0.0]
+        corner = [0.0 if geo.half_only else -0.5 * geo.bath_width] * (geo.dim - 1) + [0.0]
         self.stepper = TimeStepper(self.core, msh, pin_point=corner if closed else None,
                                    boundary=sneeze_boundary(msh, self.sponge, cfg.boundary), material=material,
                                    muscle=self.muscle, forces=forces, clocks=[self.valves])
@@ -357,12 +362,17 @@ class Sneeze(Scenario):
         return exports
 
     def columns(self):
-        return sneeze_columns(self.units, self.cfg.sponge.dim, self.cfg.sponge.copies, self.cfg.protocol.ostia_fields)
+        geo = self.cfg.sponge
+        return sneeze_columns(self.units, geo.dim, geo.copies, self.cfg.protocol.ostia_fields, geo.volume_unit,
+                              geo.axisymmetric)
 
     def describe(self) -> str:
         geo = self.cfg.sponge
+        if geo.axisymmetric:
+            return f"axisymmetric (r, z) sponge, volumes in mm^3, time unit {self.units.time:.3g} s"
         part = f", modelled 1/{geo.copies} with mirror planes" if geo.mirror else ""
-        return f"{geo.dim}D sponge{part}, time unit {self.units.time:.3g} s"
+        shape = f", {geo.shape}" if geo.dim == 3 else ", plane section (areas per mm of depth)"
+        return f"{geo.dim}D sponge{shape}{part}, time unit {self.units.time:.3g} s"
 
     def progress_note(self, t: float) -> str:
         return self.protocol.phase(t * self.units.time)

@@ -37,9 +37,11 @@ class MaterialSection:
     bath_stiffness: modulus of the bath's trace solid relative to the tissue (0.01);
     viscous_water: the water's own viscous stress 2 water_viscosity g eps(u_f) (the paper's model
     has none; without it a pumped jet is inviscid and a constricted osculum no resistance);
-    hoop_stiffness: 2D only, the section's hoop stiffness, that of the axisymmetric sponge it
-    stands for (:class:`porodolfinx.hoop.HoopStiffness`, Young's modulus as above): without it
-    the osculum ring's pull bends the whole wall from its base (3D meshes its hoops).
+    hoop_stiffness: the plane section only (``[sponge] coordinates = "cartesian"`` in 2D): a stand-in
+    for the hoop stiffness of the body of revolution it stands for
+    (:class:`porodolfinx.hoop.HoopStiffness`, Young's modulus as above), without which the
+    osculum ring's pull bends the whole wall from its base; the axisymmetric section (the 2D
+    default) and 3D have their hoop strain in the kinematics and ignore it.
     """
 
     tissue_modulus: float = 100.0
@@ -354,7 +356,9 @@ def check_mesh_file(cfg: SneezeConfig) -> None:
         required = {"body": (dim, markers.body), "bath": (dim, markers.bath)}
         required.update({name: (dim - 1, getattr(markers, name)) for name in ("substrate", "bath_walls", "bath_top",
                                                                            "osculum")})
-        if cfg.sponge.mirror:
+        if cfg.sponge.axisymmetric:
+            required["axis"] = (dim - 1, markers.axis)
+        elif cfg.sponge.mirror:
             required["symmetry"] = (dim - 1, markers.symmetry)
         for group in ("wall", "osculum"):
             if getattr(cfg.protocol, f"{group}_amplitude") > 0:

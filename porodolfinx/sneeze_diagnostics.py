@@ -160,32 +160,37 @@ def volume_check(series: dict, protocol) -> VolumeCheck:
                        solid_drift=float(np.abs(solid - solid[0]).max() / solid[0]))
 
 
-def sneeze_columns(units, dim: int, copies: int = 1, ostia_fields: int = 1) -> list[Column]:
+def sneeze_columns(units, dim: int, copies: int = 1, ostia_fields: int = 1, volume_unit: str = "mm^3",
+                   axisymmetric: bool = False) -> list[Column]:
     """The time series of a ``dim``-dimensional sneeze in physical units
-    (:class:`porodolfinx.sneeze.Units`; volumes in mm^3, in 2D per mm of depth), with the units
-    written to units.json. A model of 1/``copies`` of the bath (mirror planes) reports the
-    whole sponge: volumes, energies, powers and the vertical momentum times ``copies``; the
-    horizontal momenta are the modelled part's (the whole body's vanish by symmetry). With
+    (:class:`porodolfinx.sneeze.Units`; volumes in ``volume_unit``: mm^3, in a plane section
+    mm^2 per mm of depth), with the units written to units.json. A model of 1/``copies`` of the
+    bath (mirror planes) reports the whole sponge: volumes, energies, powers and the vertical
+    momentum times ``copies``; the horizontal momenta are the modelled part's (the whole body's
+    vanish by symmetry; in (r, z), ``axisymmetric``, the radial column is 0). With
     ``ostia_fields`` > 1, one state column per field of ostia besides their mean."""
     momentum = units.density * MM ** 3 * MM / units.time  # kg m/s
     energy = units.stress * MM ** 3 * copies  # J
     vertical = dim - 1
+    per_depth = " per mm of depth" if volume_unit != "mm^3" else ""
 
     def momentum_column(name: str, axis: int) -> Column:
         whole = copies == 1 or axis == vertical
-        unit = "kg m/s" + ("" if whole else " (of the modelled part)")
+        unit = "kg m/s" + per_depth + ("" if whole else " (of the modelled part)")
+        if axisymmetric and axis != vertical:
+            unit += " (radial: 0 by symmetry)"
         return Column(name if axis == 0 else f"{name}_{axis}", momentum * (copies if whole else 1), unit)
 
     columns = [Column("t", units.time, "s"),
-               Column("osculum_section_volume", copies, "mm^3 (2D: mm^2, i.e. mm^3 per mm of depth)"),
-               Column("outflow_volume", copies, "mm^3 (consistent flux)"),
-               Column("outflow_surface_volume", copies, "mm^3 (surface integral)")]
-    columns += [Column(name, copies, "mm^3") for name in ("sponge_volume", "tissue_volume", "solid_volume",
-                                                          "tissue_solid", "water_left_tissue", "expelled_volume",
-                                                          "dermal_outflow")]
+               Column("osculum_section_volume", copies, volume_unit),
+               Column("outflow_volume", copies, f"{volume_unit} (consistent flux)"),
+               Column("outflow_surface_volume", copies, f"{volume_unit} (surface integral)")]
+    columns += [Column(name, copies, volume_unit) for name in ("sponge_volume", "tissue_volume", "solid_volume",
+                                                               "tissue_solid", "water_left_tissue", "expelled_volume",
+                                                               "dermal_outflow")]
     columns += [momentum_column(name, axis) for axis in range(dim) for name in ("M_s", "M_f", "M")]
-    columns += [Column("E", energy, "J"), Column("dissipation", energy / units.time, "W"),
-                Column("muscle_power", energy / units.time, "W (fibres and pump)"),
+    columns += [Column("E", energy, "J" + per_depth), Column("dissipation", energy / units.time, "W" + per_depth),
+                Column("muscle_power", energy / units.time, "W (fibres and pump)" + per_depth),
                 Column("osculum_tension", 1.0, "tissue modulus"), Column("wall_tension", 1.0, "tissue modulus"),
                 Column("wall_front", 1.0, "mm along the wall tracts from the base"),
                 Column("ostia_closed", 1.0, "0 open, 1 closed (the fields' mean)")]

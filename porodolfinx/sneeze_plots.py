@@ -47,7 +47,7 @@ def plot_sneeze(series: dict, outdir: Path, cfg) -> list[Path]:
     import matplotlib.pyplot as plt
 
     t = series["t"]
-    unit = "mm^2" if cfg.sponge.dim == 2 else "mm^3"  # 2D: per mm of depth
+    unit = "mm^2" if cfg.sponge.volume_unit != "mm^3" else "mm^3"  # a plane section: per mm of depth
     fig, axes = plt.subplots(3, 1, figsize=(7, 8), sharex=True)
     axes[0].plot(t, series["expelled_volume"], label="out through the osculum")
     axes[0].plot(t, series["dermal_outflow"], "--", label="out through the dermis (ostia)")
@@ -65,8 +65,9 @@ def plot_sneeze(series: dict, outdir: Path, cfg) -> list[Path]:
     axes[2].set_ylabel("tension / tissue modulus")
     axes[2].set_xlabel("t [s]")
     axes[2].legend(fontsize=8)
-    depth = " per mm of depth" if cfg.sponge.dim == 2 else ""
-    fig.suptitle(f"sponge sneeze, {cfg.sponge.dim}D (volumes in {unit}{depth})")
+    depth = " per mm of depth" if unit == "mm^2" else ""
+    kind = "axisymmetric (r, z)" if cfg.sponge.axisymmetric else f"{cfg.sponge.dim}D"
+    fig.suptitle(f"sponge sneeze, {kind} (volumes in {unit}{depth})")
     fig.tight_layout()
     path = outdir / "sneeze_volumes.png"
     with atomic_path(path) as tmp:
@@ -111,6 +112,12 @@ def _flow_figure(scenario, flow, dpi: int, t_s: float, speed_range=None):
 
     run = scenario
     xy, values, body = flow
+    geo = run.cfg.sponge
+    if geo.half_only:  # the whole section: the modelled half and its mirror image (u_r -> -u_r)
+        mirrored = xy[:, 0] > 1e-9 * geo.bath_width
+        xy = np.vstack([xy, xy[mirrored] * [-1.0, 1.0]])
+        values = np.vstack([values, values[mirrored] * [-1.0, 1.0]])
+        body = np.concatenate([body, body[mirrored]])
     speed = _speed_um_s(run, values)
     tri = mtri.Triangulation(xy[:, 0], xy[:, 1])
     fig, ax = plt.subplots(figsize=(7, 6), dpi=dpi)
@@ -131,19 +138,21 @@ def _flow_figure(scenario, flow, dpi: int, t_s: float, speed_range=None):
     if np.ma.filled(np.hypot(ux, uy), 0.0).max() > 0:
         ax.streamplot(gx, gy, np.ma.filled(ux, 0.0), np.ma.filled(uy, 0.0), color="w", density=1.2, linewidth=0.6,
                       arrowsize=0.7)
-    geo = run.cfg.sponge
     w, a, h = 0.5 * geo.body_width, geo.atrium_half_width, geo.body_height
-    left = -w if not geo.mirror else 0.0
-    ax.plot([w, w, a, a], [0, h, h, geo.base_thickness], "r:", lw=0.8)
-    if not geo.mirror:
-        ax.plot([-w, -w, -a, -a], [0, h, h, geo.base_thickness], "r:", lw=0.8)
-    ax.plot([max(-a, left), a], [geo.base_thickness] * 2, "r:", lw=0.8)
+    for side in (1, -1):
+        ax.plot([side * w, side * w, side * a, side * a], [0, h, h, geo.base_thickness], "r:", lw=0.8)
+    ax.plot([-a, a], [geo.base_thickness] * 2, "r:", lw=0.8)
     ax.tricontour(tri, body, levels=[0.5], colors="r", linewidths=1.2)
     ax.set_xlim(xy[:, 0].min(), xy[:, 0].max())
     ax.set_ylim(xy[:, 1].min(), xy[:, 1].max())
     ax.set_aspect("equal")
-    ax.set_xlabel("x [mm]")
-    ax.set_ylabel("y [mm]")
+    if geo.axisymmetric:
+        ax.axvline(0.0, color="0.7", lw=0.6, ls="--")
+        ax.set_xlabel("r [mm] (the (r, z) half mirrored about the axis, dashed)")
+        ax.set_ylabel("z [mm]")
+    else:
+        ax.set_xlabel("x [mm]" + (" (the modelled half mirrored)" if geo.mirror else ""))
+        ax.set_ylabel("y [mm]")
     ax.set_title(f"t = {t_s:.0f} s ({run.protocol.phase(t_s)}); tissue outline red "
                  "(dotted: at rest)", fontsize=9)
     return fig

@@ -1,6 +1,7 @@
 """The measured outcomes of a sneeze, per inflation-contraction cycle (``sneeze_summary.json``).
 
-Read from the time series (physical units; volumes in mm^3, in 2D mm^2 per mm of depth) and
+Read from the time series (physical units; volumes in mm^3, in a plane section mm^2 per mm of
+depth) and
 from the contraction front's arrival along a wall tract (:class:`FrontSampler`):
 
 - inflation: the sponge volume's growth while the osculum is constricted, from the start of the
@@ -167,7 +168,8 @@ class FrontSampler(Export):
 def write_summary(path: Path, series: dict, cfg, sampler: FrontSampler | None) -> Path:
     """``sneeze_summary.json`` (rank 0)."""
     geo = cfg.sponge
-    summary = {"dim": geo.dim, "pump": cfg.pump.enabled, "units": "mm^3 (2D: mm^2 per mm of depth), s, um/s",
+    summary = {"dim": geo.dim, "coordinates": geo.coordinates, "shape": geo.shape if geo.dim == 3 else "section",
+               "pump": cfg.pump.enabled, "units": f"{geo.volume_unit}, s, um/s",
                "resting_flow": resting_flow(series, cfg.protocol) if cfg.pump.enabled else None,
                "cycles": cycle_outcomes(series, cfg.protocol, geo.opening_area)}
     if sampler is not None:

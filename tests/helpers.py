@@ -115,8 +115,10 @@ SNEEZE_PINNED = ("expelled_volume", "sponge_volume", "tissue_volume", "E", "wate
 
 
 def coarse_sneeze():
-    """The coarse sneeze's configuration (size factor 3, dt 20 s, :data:`ONE_CYCLE`, pump off)."""
+    """The coarse sneeze's configuration: the default axisymmetric (r, z) sponge at size factor 2 (677
+    cells; at 3 its dermis leaks: 78.5 % of the contraction out through the osculum against 84.8 % at
+    2 and 84.6 % at 1.5), dt 20 s, :data:`ONE_CYCLE`, pump off."""
     from porodolfinx.sneeze_config import SneezeConfig
 
-    return SneezeConfig().replace(mesh=dict(size_factor=3.0), time=dict(dt=20.0), output=dict(interval=20.0),
+    return SneezeConfig().replace(mesh=dict(size_factor=2.0), time=dict(dt=20.0), output=dict(interval=20.0),
                                   protocol=ONE_CYCLE, pump=dict(enabled=False), material=dict(permeability=1e-12))

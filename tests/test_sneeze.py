@@ -1,6 +1,7 @@
-"""The coarse sneeze (size_factor 3, dt 20 s, one shortened inflation-contraction cycle):
-invariants, the physiology (water out through the osculum, the pump, the contraction front), and a
-regression against stored time series."""
+"""The coarse sneeze (the default axisymmetric (r, z) sponge at size factor 2, dt 20 s, one shortened
+inflation-contraction cycle; volumes in mm^3 of the whole sponge): invariants, the physiology (water
+out through the osculum, the pump, the contraction front), the plane section's mirror plane and
+hoop stand-ins, and a regression against stored time series."""
 
 import numpy as np
 import pytest
@@ -36,12 +37,13 @@ def pumping(tmp_path_factory):
 
 def test_contraction_expels_water_through_the_osculum(coarse):
     """Pump off. The ostia close before the contraction, so the water the contracting tissue gives
-    up leaves through the osculum: 89.8 % of the sponge volume's decrease in the contraction (target
-    80 %; 0.330 mm^2), the rest through the dermis; and the sponge's volume balance closes: its
-    decrease equals the water out through the osculum and the dermis to 2 % (0.08 %). Bugs it
-    catches: ostia that never close (``ostia_closure`` = 1: 75.8 % through the osculum), the
-    osculum's flux through its fixed section at the body's initial top instead of the opening that
-    moves down with the shortening body (36.7 %)."""
+    up leaves through the osculum: 84.8 % of the sponge volume's decrease in the contraction (target
+    80 %; 0.345 mm^3, 4.4 % of the sponge), the rest through the dermis; and the sponge's volume
+    balance closes: its decrease equals the water out through the osculum and the dermis to 2 %
+    (0.96 %). Bugs it catches: ostia that never close (``ostia_closure`` = 1: 54.8 % through the
+    osculum); in the plane section (before the axisymmetric default) also the osculum's flux
+    through its fixed section at the body's initial top instead of the opening that moves down with
+    the shortening body (36.7 %)."""
     s = coarse.series
     assert coarse.completed, coarse.message
     (cycle,) = cycle_outcomes(s, COARSE.protocol, COARSE.sponge.opening_area)
@@ -64,7 +66,7 @@ def test_tissue_gives_up_the_water_it_loses(coarse):
 def test_contraction_front_travels_at_the_prescribed_speed(coarse):
     """The front of the tissue's compression rate along the wall tract (arrival of its largest
     rate at 24 points), fitted against the arclength where the arrival stands out (17 of the 17
-    points inside the fitted range here): 7.05 um/s for the prescribed 8 um/s
+    points inside the fitted range here): 7.04 um/s for the prescribed 8 um/s
     (``sneeze_summary.json``, written by every run). Bug it catches: the wall's activation without
     its front (the whole tract at once: no front stands out, the fit reports no speed)."""
     import json
@@ -81,15 +83,14 @@ def test_contraction_front_travels_at_the_prescribed_speed(coarse):
 
 
 def test_pump_drives_a_resting_flow_and_inflates_against_the_closed_osculum(pumping, coarse):
-    """Pump on. At rest the water enters through the dermis and leaves through the osculum (35.6
+    """Pump on. At rest the water enters through the dermis and leaves through the osculum (40.5
     tissue volumes per hour); while the osculum's tip is constricted the pump inflates the sponge:
-    from the constriction's start to the end of the inflation it grows by 0.056 mm^2 (1.1 % of
-    its volume: the section's hoop stiffness holds the walls, as the 3D sponge's hoops do, 0.5 %),
-    where without the pump the ring's pull on the lips shrinks it by 0.0066 mm^2; no fibre tension
-    is negative. Bugs it catches: the constricted osculum without its plug (``osculum_closure`` =
-    0: the pumped water leaves, -0.026 mm^2), the tissue's resistance 100 times lower (k = 1e-10
-    m^2: the pump's stall pressure 0.04 Pa, -0.0061 mm^2), and the pump pushing outwards (the
-    resting flux negative)."""
+    from the constriction's start to the end of the inflation it grows by 0.101 mm^3 (1.28 % of
+    its volume; the hoops of the body of revolution hold its walls), where without the pump the
+    ring's squeeze shrinks it by 0.0153 mm^3; no fibre tension is negative. Bugs it catches: the
+    constricted osculum without its plug (``osculum_closure`` = 0: the pumped water leaves,
+    -0.082 mm^3), the tissue's resistance 100 times lower (k = 1e-10 m^2: the pump's stall pressure
+    0.04 Pa, -0.0146 mm^3), and the pump pushing outwards (the resting flux negative)."""
     assert pumping.completed, pumping.message
     s, off = pumping.series, coarse.series
     rest = resting_flow(s, COARSE.protocol)
@@ -106,7 +107,7 @@ def test_pump_drives_a_resting_flow_and_inflates_against_the_closed_osculum(pump
 def test_the_plug_stays_in_the_osculum(tmp_path_factory):
     """Pump on, 60 s into the inflation: the jet does not carry the bath's trace solid up out of
     the osculum's opening (within a lip depth of the body's top): it rises by at most 0.02 mm
-    (measured: not at all; it sinks by 0.01-0.06 mm as the lips close in), for the closed tip's
+    (measured: not at all; it sinks by up to 0.008 mm as the lips close in), for the closed tip's
     plug is anchored to the lips. Bug it catches: the plug as friction against the trace solid
     (the jet drags that solid, and the plug with it, out of the opening: up by 0.39 mm here and
     0.28 mm, more than the lip depth, on the default mesh; the sponge volume, measured in the
@@ -127,16 +128,16 @@ def test_the_plug_stays_in_the_osculum(tmp_path_factory):
 
 
 def test_solid_volume_and_net_outflow(coarse):
-    """The solid volume int (1-g) is conserved to 1e-8 (measured 1.6e-9 here: the label map is a
+    """The solid volume int (1-g) is conserved to 1e-8 (measured 9.2e-13 here: the label map is a
     bijection of the box, so only the quadrature of the material fields limits it). No net water
     leaves through the open top (the mixture is incompressible and the solid stays in the box):
-    exactly for the consistent flux (measured 4e-15 of the body's shrinkage); the surface
-    integral converges to it at first order (5.0 % here)."""
+    exactly for the consistent flux (measured 1.9e-14 of the body's shrinkage); the surface
+    integral converges to it at first order (4.2 % here)."""
     s = coarse.series
     drift = np.abs(s["solid_volume"] - s["solid_volume"][0]).max() / s["solid_volume"][0]
     assert drift < 1e-8
     material = np.abs(s["tissue_solid"] - s["tissue_solid"][0]).max() / s["tissue_solid"][0]
-    assert material < 1e-7  # the body's own solid (9.8e-9)
+    assert material < 1e-7  # the body's own solid (5.2e-12)
     shrink = np.abs(s["sponge_volume"][0] - s["sponge_volume"]).max()
     assert np.abs(s["outflow_volume"]).max() <= 1e-12 * shrink
     assert np.abs(s["outflow_surface_volume"]).max() < shrink
@@ -144,10 +145,10 @@ def test_solid_volume_and_net_outflow(coarse):
 
 def test_water_leaving_the_tissue_matches_its_shrinkage_better_at_smaller_steps(coarse, tmp_path_factory):
     """The tissue's volume check over the first contraction at dt = 20, 10 and 5 s converges in dt,
-    monotonically, to its value on this mesh: +1.442, +1.392 and +1.387 % (at 10 s 0.006 % from
-    the 5 s value, at 20 s 0.056 %), all within 5 %. Guards the L-stable scheme: with the implicit
-    midpoint rule the check is +0.80, +1.75 and +1.43 % (its stiff modes ring undamped: not
-    monotone, and 0.63 % apart at 20 s)."""
+    monotonically, to its value on this mesh: +0.925, +0.983 and +1.005 % (at 10 s 0.022 % from
+    the 5 s value, at 20 s 0.080 %), all within 5 %. Guards the L-stable scheme: with the implicit
+    midpoint rule (measured on the plane section, size factor 3) the check was +0.80, +1.75 and
+    +1.43 % (its stiff modes ring undamped: not monotone, and 0.63 % apart at 20 s)."""
     runs = [coarse] + [run(COARSE.replace(time=dict(dt=dt)), tmp_path_factory, f"dt{dt:g}") for dt in (10.0, 5.0)]
     mismatch = [volume_check(result.series, COARSE.protocol).mismatch for result in runs]
     assert (mismatch[0] - mismatch[1]) * (mismatch[1] - mismatch[2]) > 0, mismatch
@@ -155,24 +156,28 @@ def test_water_leaving_the_tissue_matches_its_shrinkage_better_at_smaller_steps(
     assert max(map(abs, mismatch)) < 0.05, mismatch
 
 
-def test_half_sponge_with_a_mirror_plane_matches_the_whole_one(coarse, tmp_path_factory):
-    """The half model (``[sponge] mirror``: x >= 0, free slip for both phases on the plane x = 0),
-    reported as the whole sponge, against the whole sponge on the same mesh sizes: the shrinkage
-    at the end of the canal contraction agrees to 3.1e-4 (its mesh differs), the solid volume is
-    conserved to 1e-8 (9.7e-10) and the water that left the body matches the shrinkage (2.7 %).
-    Bugs it catches: the mirror plane as a no-slip wall (shrinkage 4.6 % off), without its
+def test_half_sponge_with_a_mirror_plane_matches_the_whole_one(tmp_path_factory):
+    """The plane section (``[sponge] coordinates = "cartesian"``): the half model (``mirror``: x >= 0,
+    free slip for both phases on the plane x = 0), reported as the whole sponge, against the whole
+    sponge on the same mesh sizes: the shrinkage at the end of the canal contraction agrees to
+    3.1e-6 (its mesh differs), the solid volume is conserved to 1e-8 (4.7e-13) and
+    the water that left the body matches the shrinkage (1.1 %). Bugs it catches (measured at size
+    factor 3, when the plane section was the default): the mirror plane as a no-slip wall (shrinkage 4.6 % off), without its
     condition (the solid leaks across it: solid volume drift 4.2e-4), the volumes not doubled."""
     from mpi4py import MPI
 
     comm = MPI.COMM_WORLD
-    path = comm.bcast(str(tmp_path_factory.mktemp("mirror")) if comm.rank == 0 else None)
-    half = run_sneeze(COARSE.replace(sponge=dict(mirror=True)), path, comm, progress=False, plots=False)
-    assert half.completed, half.message
-    whole, mirrored = (volume_check(result.series, COARSE.protocol) for result in (coarse, half))
+    plane = COARSE.replace(sponge=dict(coordinates="cartesian"))
+    runs = []
+    for mirror in (False, True):
+        path = comm.bcast(str(tmp_path_factory.mktemp("mirror")) if comm.rank == 0 else None)
+        runs.append(run_sneeze(plane.replace(sponge=dict(mirror=mirror)), path, comm, progress=False, plots=False))
+        assert runs[-1].completed, runs[-1].message
+    whole, mirrored = (volume_check(result.series, plane.protocol) for result in runs)
     assert abs(mirrored.shrinkage - whole.shrinkage) < 2e-3 * whole.shrinkage, (mirrored, whole)
     assert mirrored.solid_drift < 1e-8
     assert abs(mirrored.mismatch) < 0.05
-    assert abs(half.series["sponge_volume"][0] - coarse.series["sponge_volume"][0]) < 1e-6 * whole.shrinkage
+    assert abs(runs[1].series["sponge_volume"][0] - runs[0].series["sponge_volume"][0]) < 1e-6 * whole.shrinkage
 
 
 def wall_profile(result, geo, heights):
@@ -192,29 +197,35 @@ def wall_profile(result, geo, heights):
 
 
 def test_ring_constricts_the_tip_without_bending_the_whole_wall(tmp_path_factory):
-    """2D, the ring alone (at 0.2; wall fibres, pump and plug off), at the end of the osculum's
-    constriction: the lip moves towards the axis and the wall below it hardly does, as in a shell:
-    a ring's pull on the free edge of a cylindrical wall (radius R, thickness t) decays as
-    exp(-beta z) cos(beta z), beta = (3 (1 - nu^2) / (R^2 t^2))^(1/4) = 2.1 /mm here, changing
-    sign pi / (2 beta) = 0.75 mm below the ring. Measured (size factor 1.4, serial): the lip
-    0.0211 mm, 0.75 mm below it 5.5 % of that, the sign change 0.90 mm below (the 3D quarter model
-    at size factor 2: 11 % and 1.0 mm). Bug it catches: the plane section without the
-    axisymmetric wall's hoop stiffness (``[material] hoop_stiffness = false``), a cantilever: the
-    lip 0.211 mm, 0.75 mm below it 42 %, no sign change."""
+    """The ring alone (at 0.2; wall fibres, pump and plug off), at the end of the osculum's
+    constriction, in the axisymmetric section (the ring a hoop fibre, its wall hooped) and in the
+    plane section with its stand-ins (the ring's in-plane pull, ``HoopStiffness``): the lip moves
+    towards the axis and the wall below it hardly does, as in a shell: a ring's pull on the free
+    edge of a cylindrical wall (radius R, thickness t) decays as exp(-beta z) cos(beta z), beta =
+    (3 (1 - nu^2) / (R^2 t^2))^(1/4) = 2.1 /mm here, changing sign pi / (2 beta) = 0.75 mm below the
+    ring. Measured (size factor 1.4, serial): axisymmetric, the lip 0.0239 mm, 0.75 mm below it
+    4.1 % of that, the sign change 0.89 mm below; the plane section's stand-ins 0.0229 mm (4 % less),
+    5.1 %, 0.94 mm. Bug it catches: the plane section without the hoop stiffness (``[material]
+    hoop_stiffness = false``), a cantilever: the lip 0.211 mm, 0.75 mm below it 42 %, no sign
+    change."""
     geo = COARSE.sponge
     cfg = COARSE.replace(mesh=dict(size_factor=1.4), time=dict(t_end=150.0, dt=30.0), output=dict(interval=30.0),
                          protocol=dict(ONE_CYCLE, rest_s=60.0, osculum_contraction_s=60.0, wall_amplitude=0.0,
                                        osculum_closure=0.0, osculum_amplitude=0.2))
-    result = run(cfg, tmp_path_factory, "ring")
-    assert result.completed, result.message
     lip = geo.body_height - geo.lip_depth
     below = lip - np.linspace(0.0, lip - geo.base_thickness - 0.05, 41)  # from the lip down to the base
-    profile = wall_profile(result, geo, below)
-    assert profile[0] > 0.01, profile[0]  # mm, towards the axis
     depth = lip - below
-    assert abs(np.interp(0.75, depth, profile)) < 0.15 * profile[0], profile
-    crossing = depth[np.argmax(profile < 0)]
-    assert profile.min() < 0 and 0.5 < crossing < 1.2, (crossing, profile)
+    lips = {}
+    for coordinates in ("axisymmetric", "cartesian"):
+        result = run(cfg.replace(sponge=dict(coordinates=coordinates)), tmp_path_factory, "ring")
+        assert result.completed, result.message
+        profile = wall_profile(result, geo, below)
+        assert profile[0] > 0.01, (coordinates, profile[0])  # mm, towards the axis
+        assert abs(np.interp(0.75, depth, profile)) < 0.15 * profile[0], (coordinates, profile)
+        crossing = depth[np.argmax(profile < 0)]
+        assert profile.min() < 0 and 0.5 < crossing < 1.2, (coordinates, crossing, profile)
+        lips[coordinates] = profile[0]
+    assert abs(lips["cartesian"] - lips["axisymmetric"]) < 0.1 * lips["axisymmetric"], lips
 
 
 def test_quarter_3d_sponge_takes_a_step(tmp_path_factory):
