@@ -92,7 +92,7 @@ SIDE_BY_SIDE = ("cryer_h", "cryer_axisymmetric_h", 8)  # the octant and the quar
 def side_by_side(tables: dict) -> list[str]:
     """Cryer's sphere in 3D and in (r, z) beside the series, at the same mesh size and dt."""
     octant, disc, cells = SIDE_BY_SIDE
-    lines = [f"\n## Cryer's sphere: the 3D octant and the axisymmetric (r, z) quarter disc beside the series\n",
+    lines = ["\n## Cryer's sphere: the 3D octant and the axisymmetric (r, z) quarter disc beside the series\n",
              f"{cells} cells per radius, dt = 0.005 a^2/c, up to c t/a^2 = 0.25. Errors over p0 (pressure, peak) "
              "and the drained displacement; the peak's value over p0 and its time in a^2/c.\n",
              "| model | run | unknowns | centre pressure error | displacement error | peak / p0 | series peak / p0 "

@@ -25,7 +25,6 @@ import json
 from pathlib import Path
 
 import numpy as np
-import ufl
 from dolfinx import fem
 
 from .exports import Export
