@@ -12,7 +12,9 @@ bath_width / 2, the 3D one the square box around it (free-slip walls 2 mm from t
 
     mpirun -n 2 /usr/bin/python3 benchmarks/sneeze_axisymmetric_3d.py [--factors3d 3 2 1.5] [--factors2d 3 2 1.5 1 0.5]
 
-Writes benchmarks/results/sneeze_axisymmetric_3d.{json,md} (``--output`` another stem).
+Writes benchmarks/results/sneeze_axisymmetric_3d.{json,md} (``--output`` another stem) from every run
+finished so far: each is kept in sneeze_axisymmetric_3d_runs.json as it ends (a run of the same
+dimension and size factor replaces it), so a long study can be run in parts.
 """
 
 from __future__ import annotations
@@ -108,10 +110,19 @@ def main() -> None:
     parser.add_argument("--output", default=str(RESULTS / "sneeze_axisymmetric_3d"))
     args = parser.parse_args()
     comm = MPI.COMM_WORLD
-    rows2d = [run(2, f, comm) for f in args.factors2d]
-    rows3d = [run(3, f, comm) for f in args.factors3d]
+    stem = Path(args.output)
+    cache = stem.parent / (stem.name + "_runs.json")  # every finished run, kept across invocations
+    runs = json.loads(cache.read_text()) if comm.rank == 0 and cache.exists() else {}
+    for dim, factors in ((2, args.factors2d), (3, args.factors3d)):
+        for factor in factors:
+            row = run(dim, factor, comm)
+            if comm.rank == 0:
+                runs[f"{dim} {factor:g}"] = row
+                write_text(cache, json.dumps(runs, indent=1) + "\n")
     if comm.rank != 0:
         return
+    rows2d = sorted((r for r in runs.values() if r["dim"] == 2), key=lambda r: -r["size_factor"])
+    rows3d = sorted((r for r in runs.values() if r["dim"] == 3), key=lambda r: -r["size_factor"])
     finest = min(rows2d, key=lambda r: r["size_factor"])
     by_factor = {r["size_factor"]: r for r in rows2d}
     for row in rows3d:
@@ -120,11 +131,11 @@ def main() -> None:
                                        for k, _ in OUTCOMES}
         row["difference_finest_2d"] = {k: relative(row["outcomes"][k], finest["outcomes"][k]) for k, _ in OUTCOMES}
     command = ("mpirun -n 2 /usr/bin/python3 benchmarks/sneeze_axisymmetric_3d.py --factors3d "
-               + " ".join(f"{f:g}" for f in args.factors3d) + " --factors2d " + " ".join(f"{f:g}" for f in args.factors2d))
+               + " ".join(f"{r['size_factor']:g}" for r in rows3d) + " --factors2d "
+               + " ".join(f"{r['size_factor']:g}" for r in rows2d))
     record = {"meta": {"machine": platform.node(), "ranks": comm.size, "command": command,
                        "protocol": "first cycle of porodolfinx/presets/sneeze_3d.toml (dt 60 s)"},
               "axisymmetric": rows2d, "cylinder_3d": rows3d}
-    stem = Path(args.output)
     write_text(stem.with_suffix(".json"), json.dumps(record, indent=1) + "\n")
     lines = ["# The axisymmetric sneeze against the 3D sneeze of the same body of revolution\n",
              f"`{command}` ({comm.size} ranks, {platform.node()}). The first cycle of the 3D command's protocol "

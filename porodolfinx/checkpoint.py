@@ -206,17 +206,36 @@ def restore_checkpoint(outdir, stepper, meta: dict) -> dict:
     return arrays
 
 
+STOP_SIGNALS = ("SIGINT", "SIGTERM", "SIGUSR1")  # what a StopRequest catches
+
+
 class StopRequest:
-    """SIGINT/SIGTERM set a flag; the run finishes its step, writes a checkpoint and exits."""
+    """SIGINT, SIGTERM or SIGUSR1 set a flag; the run abandons the step in progress (at its next
+    Newton or fifth Krylov iteration, :meth:`porodolfinx.timestepping.TimeStepper.set_interrupt`),
+    writes the checkpoint of the last completed step, says so and exits.
+
+    Through ``mpirun`` (Open MPI 4.1) only SIGUSR1 (and SIGUSR2) reach the ranks as a plain signal:
+    on SIGTERM or SIGINT mpirun kills its ranks within about a second (measured 0.4-0.8 s here),
+    whatever the rank is doing. So stop a run under mpirun with ``kill -USR1 <mpirun's pid>`` (a batch
+    scheduler: Slurm's ``--signal=USR1@300``); a SIGTERM to mpirun (``timeout``, a scheduler's
+    time limit) loses what came after the last checkpoint, which ``[output] checkpoint_minutes``
+    (10 by default) bounds. Run directly (one rank, no mpirun), SIGINT and SIGTERM are honoured too."""
 
     def __init__(self):
         self.signal = None
         self._previous = {}
 
+    @property
+    def name(self) -> str:
+        import signal
+
+        return signal.Signals(self.signal).name if self.signal is not None else "a stop request"
+
     def __enter__(self):
         import signal
 
-        for sig in (signal.SIGINT, signal.SIGTERM):
+        for name in STOP_SIGNALS:
+            sig = getattr(signal, name)
             self._previous[sig] = signal.signal(sig, self._handle)
         return self
 

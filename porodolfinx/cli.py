@@ -151,7 +151,7 @@ def _cmd_run(args) -> int:
     from .checkpoint import StopRequest
 
     comm = world()
-    with StopRequest() as stop:  # SIGINT/SIGTERM: finish the step, write a checkpoint, exit
+    with StopRequest() as stop:  # SIGINT, SIGTERM, SIGUSR1: abandon the step, checkpoint the last, exit
         solution = solve_interval(cfg, comm, progress=not args.quiet, outdir=args.output,
                                   restart=args.restart, stop=stop)
     if comm.rank == 0:
@@ -179,7 +179,7 @@ def _driver_command(name: str, runner: str):
 
         module, function = runner.split(":")
         run = getattr(importlib.import_module(module, __package__), function)
-        with StopRequest() as stop:  # SIGINT/SIGTERM: finish the step, write a checkpoint, exit
+        with StopRequest() as stop:  # SIGINT, SIGTERM, SIGUSR1: abandon the step, checkpoint the last, exit
             result = run(cfg, args.output, world(), progress=not args.quiet, restart=args.restart, stop=stop)
         root_print(f"{name}: {result.message} ({result.steps} steps, {result.wall_time:.1f} s); wrote "
                    f"{', '.join(sorted({Path(f).name for f in result.files}))} to {args.output}")

@@ -334,17 +334,21 @@ class TimeConfig:
 @dataclasses.dataclass(frozen=True)
 class OutputConfig:
     """Time between saved outputs (the first output is at t = 0); checkpoint_every: steps
-    between checkpoints of the FEniCSx solver (0: only when a run stops early; with adaptive
-    steps, a checkpoint at every output time)."""
+    between checkpoints of the FEniCSx solver (0: only when a run stops early, and by wall time;
+    with adaptive steps, a checkpoint at every output time); checkpoint_minutes: wall time between
+    checkpoints where checkpoint_every is 0 (10; 0: none)."""
 
     interval: float = 0.1
     checkpoint_every: int = 0
+    checkpoint_minutes: float = 10.0
 
     def __post_init__(self):
         _require_finite("output", self)
         _require(self.interval > 0.0, "output", "interval", self.interval, "must be > 0")
         _require(self.checkpoint_every >= 0, "output", "checkpoint_every", self.checkpoint_every,
                  "must be an integer >= 0 (0: only when the run stops early)")
+        _require(math.isfinite(self.checkpoint_minutes) and self.checkpoint_minutes >= 0, "output",
+                 "checkpoint_minutes", self.checkpoint_minutes, "must be >= 0 (0: no checkpoints by wall time)")
 
 
 @dataclasses.dataclass(frozen=True)

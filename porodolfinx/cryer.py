@@ -29,6 +29,7 @@ positive), besides the stepper's diagnostics.
 from __future__ import annotations
 
 import dataclasses
+import math
 from pathlib import Path
 
 import numpy as np
@@ -124,16 +125,20 @@ class CryerTimeSection:
 @dataclasses.dataclass(frozen=True)
 class CryerOutputSection:
     """``every``: steps between output rows (1: every step); ``checkpoint_every``: steps between
-    checkpoints (0: only when the run stops early)."""
+    checkpoints (0: only when the run stops early, and by wall time); ``checkpoint_minutes``: wall
+    time between checkpoints where ``checkpoint_every`` is 0 (10; 0: none)."""
 
     every: int = 1
     checkpoint_every: int = 0
+    checkpoint_minutes: float = 10.0
 
     def __post_init__(self):
         _require(isinstance(self.every, int) and self.every >= 1, "output", "every", self.every,
                  "must be an integer >= 1")
         _require(self.checkpoint_every >= 0, "output", "checkpoint_every", self.checkpoint_every,
                  "must be an integer >= 0 (0: only when the run stops early)")
+        _require(math.isfinite(self.checkpoint_minutes) and self.checkpoint_minutes >= 0, "output",
+                 "checkpoint_minutes", self.checkpoint_minutes, "must be >= 0 (0: no checkpoints by wall time)")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -199,7 +204,8 @@ class CryerSphere(Scenario):
     def schedule(self) -> Schedule:
         t = self.cfg.time
         return Schedule(dt=t.dt, t_end=t.t_end, steps=self.cfg.steps, output_every=self.cfg.output.every,
-                        checkpoint_every=self.cfg.output.checkpoint_every)
+                        checkpoint_every=self.cfg.output.checkpoint_every,
+                        checkpoint_seconds=60.0 * self.cfg.output.checkpoint_minutes)
 
     def build(self, comm):
         from geometry.sphere import build_sphere_octant

@@ -30,6 +30,7 @@ from .diagnostics import StepIntegrals
 from .io import RESOLVED_CONFIG, TIMESERIES, write_text, write_timeseries
 from .progress import ProgressLine
 from .reduced1d import output_times
+from .newton import StepInterrupted
 from .timestepping import SolverError, adaptive_advance, fixed_advance
 
 UNITS = "units.json"
@@ -160,7 +161,12 @@ class Driver:
             write_timeseries(self.outdir, self.scenario.series(self.rows))
         self.seconds["outputs"] += time.perf_counter() - start
 
-    def _checkpoint(self):
+    def _checkpoint(self, renew: bool = True):
+        """Write the checkpoint of the current (completed) step. ``renew``: renew the kept Jacobian,
+        so that a run restarted from it repeats the uninterrupted one exactly (the checkpoints of
+        ``checkpoint_every`` and of a stop); the wall-time checkpoints leave it, so that a run does
+        not depend on when they fell (a restart from one repeats the run to Newton's tolerance, and
+        exactly without a kept Jacobian)."""
         if self.outdir is None:
             return None
         arrays = {}
@@ -168,8 +174,21 @@ class Driver:
             arrays.update(export.checkpoint_arrays())
         saved = dict(rows=self.rows, totals=self.integrals.totals, counters=self.counters, ends=self.integrals.ends)
         where = write_checkpoint(self.outdir, self.stepper, self.config_text, arrays, saved)
-        self.stepper.renew_jacobian()  # so that a restarted run repeats the uninterrupted one exactly
+        if renew:
+            self.stepper.renew_jacobian()
+        self._last_checkpoint = time.perf_counter()
         return where
+
+    def _checkpoint_by_wall_time(self, n: int) -> None:
+        """The checkpoint every ``checkpoint_seconds`` of wall time (rank 0's clock decides)."""
+        every = self.schedule.checkpoint_seconds
+        if not every or self.outdir is None:
+            return
+        due = self.comm.bcast(time.perf_counter() - self._last_checkpoint >= every if self.root else None, root=0)
+        if due:
+            where = self._checkpoint(renew=False)
+            self._say(f"checkpoint of t = {self.schedule.format_time(self.stepper.t)} (step {n}) in {where}, "
+                      f"every {every / 60:g} min of wall time")
 
     def _stopped_early(self, reason: str) -> str:
         fmt = self.schedule.format_time
@@ -190,6 +209,10 @@ class Driver:
         self.schedule = schedule = sc.schedule()
         self.config_text = sc.config_text()
         resumed = self._set_up(schedule, self.config_text)
+        self._last_checkpoint = time.perf_counter()
+        self.abandoned_step = None  # the step a stop request interrupted, if any
+        if self.stop is not None:  # a stop request abandons the step in progress (collective check)
+            self.stepper.set_interrupt(lambda: self.stop.requested(self.comm))
         for export in self.exports:
             export.start(self, resumed)
         if not resumed:
@@ -199,9 +222,15 @@ class Driver:
                             enabled=self.progress and self.root)
         loop = self._adaptive_steps if schedule.adaptive else self._fixed_steps
         completed, message, interrupted = loop(line)
+        if self.stop is not None:
+            self.stepper.set_interrupt(None)
         if interrupted:
             completed = False
             reason = f"interrupted at t = {schedule.format_time(self.stepper.t)} (step {self.stepper.step_index})"
+            if self.stop is not None and self.stop.signal is not None:
+                reason += f" by {self.stop.name}"
+            if self.abandoned_step is not None:
+                reason += f" during step {self.abandoned_step}, that step abandoned"
             message = self._stopped_early(reason)
             if self.outdir is not None:
                 message += f"; resume with: porodolfinx {sc.command} CONFIG.toml --restart {self.outdir}"
@@ -240,6 +269,9 @@ class Driver:
                 step = fixed_advance(st, self.integrals.increments, ends, st.cfg.time.substep_levels,
                                      notify=lambda err, count: self._say(
                                          f"step {n} from t = {fmt(st.t)} failed ({err}); retrying it as {count} substeps"))
+            except StepInterrupted:
+                self.abandoned_step = n
+                return False, "", True
             except SolverError as err:
                 return False, self._stopped_early(f"stopped at t = {fmt(st.t)} (step {n}): {err}"), False
             self.seconds["steps"] += time.perf_counter() - start
@@ -262,6 +294,8 @@ class Driver:
                 return False, "", True
             if schedule.checkpoint_every and n % schedule.checkpoint_every == 0:
                 self._checkpoint()
+            elif n < steps:
+                self._checkpoint_by_wall_time(n)
         return True, "completed", False
 
     def _adaptive_steps(self, line) -> tuple[bool, str, bool]:
@@ -278,6 +312,9 @@ class Driver:
                 start = time.perf_counter()
                 try:
                     step = adaptive_advance(st, self.counters["dt"], limit, self.integrals.increments, ends)
+                except StepInterrupted:
+                    self.abandoned_step = st.step_index + 1
+                    return False, "", True
                 except SolverError as err:
                     return False, self._stopped_early(f"stopped at t = {fmt(st.t)}: {err}"), False
                 self.seconds["steps"] += time.perf_counter() - start
@@ -298,4 +335,6 @@ class Driver:
                 return False, "", True
             if schedule.checkpoint_every:
                 self._checkpoint()
+            else:
+                self._checkpoint_by_wall_time(st.step_index)
         return True, "completed", False

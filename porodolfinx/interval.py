@@ -129,7 +129,8 @@ class PeriodicBox(Scenario):
         steps, every = step_counts(self.cfg)
         t, out = self.cfg.time, self.cfg.output
         return Schedule(dt=t.dt, t_end=t.t_end, steps=steps, output_every=every, adaptive=t.adaptive,
-                        output_interval=out.interval, checkpoint_every=out.checkpoint_every)
+                        output_interval=out.interval, checkpoint_every=out.checkpoint_every,
+                        checkpoint_seconds=60.0 * out.checkpoint_minutes)
 
     def build(self, comm):
         self.stepper = interval_stepper(self.cfg, comm)

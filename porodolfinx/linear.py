@@ -30,6 +30,9 @@ MUMPS_ERRORS = {-8: "integer workspace too small", -9: "real workspace too small
                 -20: "real workspace too small for the solve"}
 
 
+INTERRUPT_CHECK_ITERATIONS = 5  # Krylov iterations between checks of a stop request (one allreduce each)
+
+
 class LinearSolveError(RuntimeError):
     """A linear solve failed; the message gives the reason (raised as the stepper's SolverError)."""
 
@@ -111,6 +114,20 @@ class LinearSolver:
         self._fresh_iterations = None
         self.preconditioner_updates = 0
         self.iterations: list[int] = []  # Krylov iterations of every solve
+
+    def set_interrupt(self, check) -> None:
+        """Ask the collective ``check`` every :data:`INTERRUPT_CHECK_ITERATIONS` Krylov iterations
+        (a KSP monitor; a direct solve has none) and raise StepInterrupted when it is True, so that
+        a stop request does not wait for a long solve to end."""
+        from .newton import StepInterrupted
+
+        def monitor(ksp, iteration, residual):
+            if iteration and iteration % INTERRUPT_CHECK_ITERATIONS == 0 and check():
+                raise StepInterrupted(f"stop requested at Krylov iteration {iteration}")
+
+        self.ksp.cancelMonitor()
+        if check is not None:
+            self.ksp.setMonitor(monitor)
 
     # -- the preconditioner's life --------------------------------------------------------
     def jacobian_renewed(self, stale: bool) -> None:

@@ -26,6 +26,11 @@ class NewtonError(RuntimeError):
     """Newton failed; the message gives the reason (raised as the stepper's SolverError)."""
 
 
+class StepInterrupted(Exception):
+    """A stop request (SIGINT, SIGTERM) arrived during a step: the step is abandoned, the state goes
+    back to the last completed step (no failure: the step is not retried)."""
+
+
 @dataclasses.dataclass
 class NewtonReport:
     iterations: int
@@ -60,6 +65,9 @@ class NewtonSolver:
         self._current = False  # a Jacobian of the present dt and scheme has been assembled
         self.jacobian_updates = 0
         self._last_iterate = None
+        # a collective check, True when a stop was requested (porodolfinx.checkpoint.StopRequest):
+        # asked before each iteration, it raises StepInterrupted
+        self.interrupt = None
 
     def invalidate(self) -> None:
         """The next iteration assembles the Jacobian afresh (dt, the scheme or the state changed)."""
@@ -73,6 +81,8 @@ class NewtonSolver:
         stale = not self._current  # dt or the scheme's coefficients changed
         kept_update = False  # whether the last update came from a kept (not renewed) Jacobian
         for it in range(cfg.max_iterations + 1):
+            if self.interrupt is not None and self.interrupt():
+                raise StepInterrupted(f"stop requested at Newton iteration {it}")
             residual = system.assemble_residual()
             if kept_update and not residual <= max(history[-1], ROUND_OFF_RESIDUAL):
                 # the kept Jacobian made things worse (a valve moved, the state ran away from it):

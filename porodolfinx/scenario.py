@@ -27,7 +27,8 @@ class Schedule:
     last. Adaptive (``adaptive``): step doubling from the first step ``dt``, landing on every
     multiple of ``output_interval`` up to ``t_end``. ``checkpoint_every``: steps between
     checkpoints (adaptive: a checkpoint at every output when nonzero; 0: only when a run stops
-    early). ``time_unit`` and ``time_suffix`` format times in messages (e.g. 31.6 and " s").
+    early); ``checkpoint_seconds``: wall time between checkpoints where ``checkpoint_every`` is 0
+    (0: none). ``time_unit`` and ``time_suffix`` format times in messages (e.g. 31.6 and " s").
     """
 
     dt: float
@@ -37,6 +38,7 @@ class Schedule:
     adaptive: bool = False
     output_interval: float = 0.0
     checkpoint_every: int = 0
+    checkpoint_seconds: float = 0.0
     time_unit: float = 1.0
     time_suffix: str = ""
 

@@ -284,7 +284,9 @@ class Sneeze(Scenario):
         return Schedule(dt=cfg.time.dt / self.units.time, t_end=cfg.end_time / self.units.time,
                         steps=int(round(cfg.end_time / cfg.time.dt)),
                         output_every=int(round(cfg.output.interval / cfg.time.dt)),
-                        checkpoint_every=cfg.output.checkpoint_every, time_unit=self.units.time, time_suffix=" s")
+                        checkpoint_every=cfg.output.checkpoint_every,
+                        checkpoint_seconds=60.0 * cfg.output.checkpoint_minutes, time_unit=self.units.time,
+                        time_suffix=" s")
 
     def build(self, comm):
         cfg = self.cfg

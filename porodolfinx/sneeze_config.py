@@ -10,6 +10,7 @@ docs/sneeze_parameters.md for the table and sources.
 from __future__ import annotations
 
 import dataclasses
+import math
 from pathlib import Path
 
 from geometry.sponge import SpongeGeometry
@@ -228,11 +229,13 @@ class SneezeTimeSection:
 class SneezeOutputSection:
     """interval: s between XDMF frames and time-series rows; snapshots: flow pictures (one in
     the middle of each of the first ``snapshots`` phases); checkpoint_every: steps between
-    checkpoints (0: only when the run stops early)."""
+    checkpoints (0: only when the run stops early, and by wall time); checkpoint_minutes: wall time
+    between checkpoints where checkpoint_every is 0 (10; 0: none; a SIGKILL loses at most that)."""
 
     interval: float = 30.0
     snapshots: int = 4
     checkpoint_every: int = 0
+    checkpoint_minutes: float = 10.0
 
     def __post_init__(self):
         _require_finite("output", self)
@@ -240,6 +243,8 @@ class SneezeOutputSection:
         _require(self.snapshots >= 0, "output", "snapshots", self.snapshots, "must be an integer >= 0")
         _require(self.checkpoint_every >= 0, "output", "checkpoint_every", self.checkpoint_every,
                  "must be an integer >= 0 (0: only when the run stops early)")
+        _require(math.isfinite(self.checkpoint_minutes) and self.checkpoint_minutes >= 0, "output",
+                 "checkpoint_minutes", self.checkpoint_minutes, "must be >= 0 (0: no checkpoints by wall time)")
 
 
 @dataclasses.dataclass(frozen=True)

@@ -34,7 +34,7 @@ from .diagnostics import StepIntegrals
 from .forms import Fields, PorousModel
 from .layout import LAYOUT
 from .linear import LinearSolveError, LinearSolver
-from .newton import NewtonError, NewtonReport, NewtonSolver
+from .newton import NewtonError, NewtonReport, NewtonSolver, StepInterrupted
 from .preconditioner import BlockPreconditioner, BlockProblem
 from .parallel import root_print
 from .schemes import time_scheme
@@ -391,6 +391,21 @@ class TimeStepper:
         """Assemble and factorise the Jacobian afresh at the next Newton iteration."""
         self.newton.invalidate()
 
+    def set_interrupt(self, check) -> None:
+        """A collective ``check()`` (a stop request) asked at every Newton iteration and every few
+        Krylov iterations; when it is True the step raises :class:`porodolfinx.newton.StepInterrupted`
+        and :func:`fixed_advance` / :func:`adaptive_advance` put the state back to the step's start."""
+        self.newton.interrupt = check
+        self.linear.set_interrupt(check)
+
+    def abandon(self, snap) -> None:
+        """Back to the snapshot ``snap`` of a step's start after an interrupted step: the state, its
+        time and history, the loads' time; the Jacobian renewed (the kept one is the abandoned
+        iterate's)."""
+        self.restore(snap)
+        self.align_loads_time()
+        self.renew_jacobian()
+
     def set_dt(self, dt: float) -> None:
         if dt != float(self.dt.value):
             self.newton.invalidate()  # the Jacobian depends on dt
@@ -429,7 +444,7 @@ class TimeStepper:
         try:
             first = self._advance(START_STAGE * dt, None)
             second = self._advance((1 - START_STAGE) * dt, (1 - START_STAGE) / START_STAGE)
-        except SolverError:
+        except (SolverError, StepInterrupted):
             self.restore(start)
             raise
         finally:
@@ -573,6 +588,9 @@ def fixed_advance(stepper: TimeStepper, measure, ends: dict, levels: int, notify
                 reports.append(stepper.step())
                 part, carry = measure(stepper, size, carry)
                 increments = StepIntegrals.summed(increments, part)
+        except StepInterrupted:
+            stepper.abandon(start)
+            raise
         except SolverError as err:
             first_failure = first_failure or err
             stepper.restore(start)
@@ -636,6 +654,9 @@ def adaptive_advance(stepper: TimeStepper, dt: float, dt_limit: float, measure=N
                 if measure is not None:
                     part, carry = measure(stepper, 0.5 * dt, carry)
                     increments = StepIntegrals.summed(increments, part)
+        except StepInterrupted:
+            stepper.abandon(start)
+            raise
         except SolverError:
             stepper.restore(start)
             rejected += 1

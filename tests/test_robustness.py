@@ -366,14 +366,98 @@ def _signal_in_process(tmp_path, comm, signum=signal.SIGINT):
         if comm.rank == 0:
             os.kill(os.getpid(), signum)
         result = solve_interval(cfg, comm, progress=False, outdir=out, stop=stop)
-    assert not result.completed and "interrupted at t = 0.1 (step 1)" in result.message
+    name = signal.Signals(signum).name
+    assert not result.completed, result.message
+    assert f"interrupted at t = 0 (step 0) by {name} during step 1, that step abandoned" in result.message
     comm.Barrier()
-    assert json.loads((tmp_path.__class__(out) / "checkpoint" / "meta.json").read_text())["step"] == 1
+    assert json.loads((tmp_path.__class__(out) / "checkpoint" / "meta.json").read_text())["step"] == 0
 
 
-def test_sigterm_stops_after_the_step_with_a_checkpoint(tmp_path, comm):
-    """SIGTERM (as a batch system sends) to rank 0 alone: both ranks finish the step and stop."""
+def test_sigterm_abandons_the_step_with_a_checkpoint(tmp_path, comm):
+    """SIGTERM (as a batch system sends) to rank 0 alone, before the first step: both ranks abandon
+    that step at its first Newton iteration (the check is collective) and checkpoint the state
+    before it. Bug it catches: a check on one rank only (the ranks part ways: a deadlock)."""
     _signal_in_process(tmp_path, comm, signal.SIGTERM)
+
+
+class StopDuringStep:
+    """A stop request that arrives at its ``after``-th check (all ranks check in step): inside a
+    step, where the Newton and Krylov loops ask."""
+
+    def __init__(self, after: int):
+        self.after, self.checks, self.signal = after, 0, None
+
+    name = "a test's stop"
+
+    def requested(self, comm) -> bool:
+        self.checks += 1
+        return self.checks >= self.after
+
+
+def test_stop_inside_a_step_abandons_it_and_the_restart_repeats_the_run(shared_tmp_path, comm):
+    """A stop that arrives inside step 4 (the 14th check: Newton iterations, every fifth Krylov
+    iteration and the steps' ends ask): the step is abandoned, the state goes back to step 3's end,
+    which is checkpointed; the restart equals the uninterrupted run to round-off (1e-12; exact
+    Newton, so no kept Jacobian differs). Bug it catches (tried): the abandoned step's partial
+    iterate kept, not put back to the step's start (the restart's E then differs by 7.8e-5, 13 % of
+    its largest value)."""
+    cfg = Config().replace(model=dict(kind="doubly_incompressible"), muscle=dict(kind="travelling", S0=0.1, U=1.0),
+                           domain=dict(cells=32), time=dict(t_end=1.0, dt=0.1), output=dict(interval=0.1),
+                           solver=dict(reuse_jacobian=False))
+    full = solve_interval(cfg, comm, progress=False)
+    stop = StopDuringStep(after=14)
+    part = solve_interval(cfg, comm, progress=False, outdir=shared_tmp_path, stop=stop)
+    assert not part.completed and "that step abandoned" in part.message, part.message
+    step = int(part.message.split("(step ")[1].split(")")[0])
+    assert f"during step {step + 1}," in part.message and 0 < step < 10
+    comm.Barrier()
+    assert json.loads((shared_tmp_path / "checkpoint" / "meta.json").read_text())["step"] == step
+    again = solve_interval(cfg, comm, progress=False, outdir=shared_tmp_path, restart=shared_tmp_path)
+    assert again.completed, again.message
+    for key in ("E", "M_s", "work_muscle", "work_dissipated"):
+        scale = np.abs(full.timeseries[key]).max()
+        assert np.abs(again.timeseries[key] - full.timeseries[key]).max() <= 1e-12 * scale, key
+
+
+def test_sigusr1_through_mpirun_stops_two_ranks_and_the_run_resumes(tmp_path, comm):
+    """``kill -USR1`` to mpirun (the way to stop a run under Open MPI, which forwards SIGUSR1 but
+    kills its ranks within a second of a SIGTERM): both ranks abandon the step in progress, the
+    checkpoint of the last completed step is written, one line names the signal and says how to
+    resume, exit status 1; the resumed run's profiles equal an uninterrupted 2-rank run's to 1e-12.
+    Runs from the serial session (it starts mpirun itself)."""
+    if comm.size > 1:
+        pytest.skip("starts mpirun -n 2 itself: runs in the serial session")
+    text = ('[model]\nkind = "doubly_incompressible"\n[muscle]\nkind = "travelling"\nS0 = 0.1\nU = 1.0\n'
+            "[domain]\ncells = 64\n[time]\nt_end = 3.0\ndt = 0.005\n[output]\ninterval = 0.5\n"
+            "[solver]\nreuse_jacobian = false\n")
+    path = tmp_path / "run.toml"
+    path.write_text(text)
+    launch = ["mpirun", "-n", "2", sys.executable, "-m", "porodolfinx", "run", str(path), "--quiet"]
+    full_out, out = tmp_path / "full", tmp_path / "out"
+    full = subprocess.run(launch + ["--output", str(full_out)], env=clean_env(), capture_output=True, text=True)
+    assert full.returncode == 0, full.stderr
+    proc = subprocess.Popen(launch + ["--output", str(out)], env=clean_env(), stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    series = out / "timeseries.csv"
+    deadline = time.time() + 120
+    while proc.poll() is None and time.time() < deadline:  # until the run is past its first output
+        if series.exists() and len(series.read_text().splitlines()) >= 3:
+            break
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGUSR1)
+    stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 1, (stdout, stderr)
+    assert "Traceback" not in stderr
+    assert "by SIGUSR1" in stdout and f"--restart {out}" in stdout, stdout
+    step = json.loads((out / "checkpoint" / "meta.json").read_text())["step"]
+    assert 0 < step < 600
+    resumed = subprocess.run(launch + ["--output", str(out), "--restart", str(out)], env=clean_env(),
+                             capture_output=True, text=True)
+    assert resumed.returncode == 0, resumed.stderr
+    a, b = np.load(out / "profiles.npz"), np.load(full_out / "profiles.npz")
+    assert a["t"].shape == b["t"].shape
+    for field in ("xi", "u_s"):
+        assert np.abs(a[field] - b[field]).max() <= 1e-12 * np.abs(b[field]).max(), field
 
 
 def test_potential_registry_matches_the_config_choices():
