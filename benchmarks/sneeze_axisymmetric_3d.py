@@ -89,7 +89,8 @@ def run(dim: int, factor: float, comm) -> dict:
     msh = result.stepper.msh
     cells = comm.allreduce(msh.topology.index_map(msh.topology.dim).size_local)
     row = {"dim": dim, "size_factor": factor, "cells": cells, "unknowns": result.stepper.W.dofmap.index_map.size_global,
-           "steps": result.steps, "completed": result.completed, "wall_s": wall, "ranks": comm.size}
+           "steps": result.steps, "completed": result.completed, "message": result.message, "wall_s": wall,
+           "ranks": comm.size}
     if comm.rank == 0:
         row["outcomes"] = {key: outcome(summary, key) for key, _ in OUTCOMES}
         print(f"{dim}D size {factor}: {cells} cells, {wall:.0f} s, " +
