@@ -107,7 +107,7 @@ def relative(a, b):
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--factors3d", type=float, nargs="*", default=[3.0, 2.0, 1.5])
-    parser.add_argument("--factors2d", type=float, nargs="+", default=[3.0, 2.0, 1.5, 1.0, 0.5])
+    parser.add_argument("--factors2d", type=float, nargs="*", default=[3.0, 2.0, 1.5, 1.0, 0.5])
     parser.add_argument("--output", default=str(RESULTS / "sneeze_axisymmetric_3d"))
     args = parser.parse_args()
     comm = MPI.COMM_WORLD
