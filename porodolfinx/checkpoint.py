@@ -243,8 +243,14 @@ class StopRequest:
         self.signal = signum
 
     def requested(self, comm) -> bool:
-        """Collective: did any rank receive a signal?"""
-        return bool(comm.allreduce(self.signal is not None))
+        """Collective: did any rank receive a signal? Every rank then holds it (a signal may reach
+        one rank only), so that all say the same."""
+        from mpi4py import MPI
+
+        agreed = comm.allreduce(int(self.signal or 0), op=MPI.MAX)
+        if agreed and self.signal is None:
+            self.signal = agreed
+        return bool(agreed)
 
     def __exit__(self, *exc):
         import signal
