@@ -109,8 +109,8 @@ def column_pin_point(cfg: Config) -> list[float]:
 class ColumnBox(PeriodicBox):
     """The configured model in the column, with its faces' loads and drainage."""
 
-    def __init__(self, cfg: Config):
-        super().__init__(cfg)
+    def __init__(self, cfg: Config, material=None):
+        super().__init__(cfg, material)
         self.label = f"column {cfg.model.kind}"
         self.kinds = cfg.boundary.kinds(cfg.domain.dim)
 
@@ -120,7 +120,7 @@ class ColumnBox(PeriodicBox):
         self.boundary = column_boundary(cfg, msh, facet_tags)
         pin = None if self.boundary.fixes_multiplier else column_pin_point(cfg)
         self.stepper = TimeStepper(cfg, msh, pin_point=pin, boundary=self.boundary,
-                                   muscle=LabelMuscle(cfg.muscle, cfg.domain, msh))
+                                   muscle=LabelMuscle(cfg.muscle, cfg.domain, msh), material=self.material)
         set_initial_labels(self.stepper, cfg)
         w = self.stepper.w
         loaded = self.boundary.loaded_markers()

@@ -85,14 +85,15 @@ def interior_pin_point(cfg: Config) -> list[float]:
     return [along] + [across] * (d.dim - 1)
 
 
-def interval_stepper(cfg: Config, comm: MPI.Comm = MPI.COMM_WORLD) -> TimeStepper:
-    """A :class:`TimeStepper` on the periodic box (an interval in 1D), with the configured initial state.
+def interval_stepper(cfg: Config, comm: MPI.Comm = MPI.COMM_WORLD, material=None) -> TimeStepper:
+    """A :class:`TimeStepper` on the periodic box (an interval in 1D), with the configured initial
+    state and ``material`` (:mod:`porodolfinx.materials`; None: uniform, from ``[model]``).
 
     The initial label displacement depends on x only: xi = (xi_1(x), 0, ...).
     """
     msh = periodic_box_mesh(cfg, comm)
     stepper = TimeStepper(cfg, msh, [periodic_box_map(cfg)], pin_point=interior_pin_point(cfg),
-                          muscle=LabelMuscle(cfg.muscle, cfg.domain, msh))
+                          muscle=LabelMuscle(cfg.muscle, cfg.domain, msh), material=material)
     set_initial_labels(stepper, cfg)
     return stepper
 
@@ -116,14 +117,16 @@ PROFILE_FIELDS = {"xi": "xi", "phi": "phi", "u_s": "u_s", "u_f": "u_f", "pressur
 
 class PeriodicBox(Scenario):
     """``porodolfinx run``: the configured model on the periodic box, with the energy balance's
-    work integrals and the profiles along the x axis."""
+    work integrals and the profiles along the x axis; ``material`` (:mod:`porodolfinx.materials`;
+    None: uniform, from ``[model]``) for a study that gives the box material fields."""
 
     command = "run"
     restart_may_differ = (("time", "t_end"),)
 
-    def __init__(self, cfg: Config):
+    def __init__(self, cfg: Config, material=None):
         super().__init__(cfg)
         self.label = f"run {cfg.model.kind}"
+        self.material = material
 
     def schedule(self) -> Schedule:
         steps, every = step_counts(self.cfg)
@@ -133,7 +136,7 @@ class PeriodicBox(Scenario):
                         checkpoint_seconds=60.0 * out.checkpoint_minutes)
 
     def build(self, comm):
-        self.stepper = interval_stepper(self.cfg, comm)
+        self.stepper = interval_stepper(self.cfg, comm, self.material)
         return self.stepper
 
     def step_integrals(self):

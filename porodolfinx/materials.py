@@ -29,12 +29,15 @@ class UniformMaterial:
     """The same reference fields everywhere (the paper's 1D runs).
 
     g0: reference porosity; rho_s0: matrix mass per reference mixture volume;
-    stiffness: factor multiplying the potential (1: the configured alpha, beta, shear).
+    stiffness: factor multiplying the potential (1: the configured alpha, beta, shear);
+    friction_field (optional): a map from the label (UFL vector) to a factor multiplying the
+    friction law's coefficient (a layer or an inclusion of low permeability), else 1.
     """
 
     g0: float
     rho_s0: float
     stiffness: float = 1.0
+    friction_field: typing.Optional[typing.Callable] = None
 
     def __post_init__(self):
         _check_porosity("g0", self.g0)
@@ -53,7 +56,7 @@ class UniformMaterial:
         return self.stiffness
 
     def friction_factor(self, X):
-        return 1.0
+        return 1.0 if self.friction_field is None else self.friction_field(X)
 
 
 @dataclasses.dataclass(frozen=True)
