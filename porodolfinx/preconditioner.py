@@ -46,7 +46,21 @@ preconditioning matrix P assembled from its own forms:
   the Cahouet-Chabard part w M^-1 (w = v e / n1; in free water w = v, the Stokes
   pressure's mass matrix) applied with the lumped mass. The Poisson and screened parts are
   one AMG cycle each. Without the viscous part the sneeze's bath (Stokes flow at its steps
-  of thousands of elastic times) stalled the Krylov solve;
+  of thousands of elastic times) stalled the Krylov solve.
+  Darcy product (``fieldsplit_mu_darcy_product``, on): the screened part's Laplacian (n1/B) L
+  is assembled as B_f D_f^-1 B_f^T, B_f the constraint's water part int g delta u_f . grad q
+  and D_f the lumped (HRZ: diagonal times sum / trace of the element mass) water mass weighted
+  by g^2 B / n1, so the continuous symbol is the same (where friction dominates, g^2 / (theta K) L:
+  the permeability-weighted Laplacian) but it is discretised through the water's velocity space.
+  Where the friction jumps (a valve, a dermal layer), a continuous P2 water velocity cannot jump
+  with it, and the nodes next to the jump take the high friction: the P1 Laplacian weighted
+  pointwise does not see that, B_f D_f^-1 B_f^T does. Walled box with a layer and a ball of
+  friction C times the rest's (benchmarks/preconditioner_contrast.py), BDF2 at dt = 1e4, 3D, 4
+  cells, every block solved exactly (LU): C = 1e6 took 28.9 Krylov iterations per Newton
+  iteration against 292.5 (most solves at the limit of 300) with the pointwise Laplacian.
+  (Weighting the P1 Laplacian by 1 / each cell's mean friction did worse than pointwise: 2D,
+  16 cells, exact velocity solves, C = 1e6: 44.1 against 31.9.) The velocity split's AMG is
+  not robust yet: with it, the same 3D box took 300 (the limit) and 2D 46.8 against 20.4 exact;
 * compressible matrix: the projected pressure p is algebraic (a mass block), split after
   the labels and before the velocities. The velocity block does not carry the
   pore-pressure stiffness (dt^2 beta / h^2 relative to the inertia), so the counts of
@@ -174,6 +188,20 @@ def longitudinal_modulus(model_cfg, dim: int) -> float:
     """Small-strain modulus of compression waves of the potential: alpha + 2 (d-1)/d shear
     (units of the elastic modulus; 1D: alpha)."""
     return model_cfg.alpha + 2.0 * (dim - 1) / dim * model_cfg.shear
+
+
+def lumping_factor(cell: str, degree: int) -> float:
+    """The reference element's Lagrange mass matrix M: sum(M) / trace(M), the factor that turns its
+    diagonal into the row-sum-preserving (HRZ) lumped mass (P2: 1.58 on triangles, 1.94 on
+    tetrahedra). The lumped mass is the one whose inverse acts like M^-1 on smooth fields."""
+    import basix
+
+    cell_type = basix.cell.string_to_type(cell)
+    element = basix.create_element(basix.ElementFamily.P, cell_type, degree, basix.LagrangeVariant.gll_warped)
+    points, weights = basix.make_quadrature(cell_type, 2 * degree)
+    values = element.tabulate(0, points)[0, :, :, 0]
+    mass = values.T @ (weights[:, None] * values)
+    return float(mass.sum() / np.trace(mass))
 
 
 def _configured_ksp(prefix: str, comm) -> PETSc.KSP:
@@ -458,7 +486,12 @@ class BlockPreconditioner:
         self.transform_forms = (self._velocity_transform_forms(model, problem.space, mid)
                                 if self.label_transport else None)
         self.P_form = fem.form(self._preconditioner_form(model, problem.jacobian, mid, schur))
-        self.screened_form = fem.form(self._screened_form(model, problem.space, schur)) if self.doubly else None
+        # the screened part's Laplacian as the discrete Darcy operator B_f D_f^-1 B_f^T (module docstring)
+        self.darcy_product = self.doubly and PETSc.Options().getBool(
+            problem.prefix + "newton_fieldsplit_mu_darcy_product", True)
+        self.screened_form = (fem.form(self._screened_form(model, problem.space, schur, not self.darcy_product))
+                              if self.doubly else None)
+        self.darcy_forms = self._darcy_forms(model, problem.space, mid, schur) if self.darcy_product else None
         self.viscous_form = None  # the lumped mass weighted by 1/w of the Schur's viscous part
         if self.doubly and schur[3] is not None:
             q = Fields.of(ufl.TestFunction(problem.space)).lam
@@ -552,10 +585,25 @@ class BlockPreconditioner:
         return c0, n0 / B, n1 / B, (1 / w if viscous else None)
 
     @staticmethod
-    def _screened_form(model, V, schur):
+    def _screened_form(model, V, schur, with_laplacian: bool = True):
+        """The screened part: its mass and (``with_laplacian``) its weighted Laplacian."""
         _, mass, laplace, _ = schur
         lam, q = Fields.of(ufl.TrialFunction(V)).lam, Fields.of(ufl.TestFunction(V)).lam
-        return (mass * lam * q + laplace * ufl.inner(ufl.grad(lam), ufl.grad(q))) * model.dx
+        form = mass * lam * q
+        if with_laplacian:
+            form = form + laplace * ufl.inner(ufl.grad(lam), ufl.grad(q))
+        return form * model.dx
+
+    @staticmethod
+    def _darcy_forms(model, V, mid, schur):
+        """(B_f, M_f): the constraint's water part int g delta u_f . grad q (`eq_incompress_constraint`)
+        and the water's mass weighted by g^2 / (n1/B), so that B_f M_f^-1 B_f^T is the screened
+        part's Laplacian (n1/B) L, discretised through the water's velocity space."""
+        d_uf, v_f = Fields.of(ufl.TrialFunction(V)).u_f, Fields.of(ufl.TestFunction(V)).u_f
+        q = Fields.of(ufl.TestFunction(V)).lam
+        g = model.porosity(mid)
+        return (fem.form(ufl.inner(g * d_uf, ufl.grad(q)) * model.dx),
+                fem.form(g ** 2 / schur[2] * ufl.inner(d_uf, v_f) * model.dx))
 
     # -- setup ---------------------------------------------------------------------------
     def create_matrices(self, pattern):
@@ -577,6 +625,8 @@ class BlockPreconditioner:
             self.screened_full = pattern.matrix(problem.coupled_blocks(self.screened_form), problem.component)
             is_mu = self.index_sets["mu"]
             self.screened = self.screened_full.createSubMatrix(is_mu, is_mu)
+            if self.darcy_product:
+                self._create_darcy_product(pattern)
             if self.viscous_form is not None:
                 self.viscous = self.screened.createVecLeft()
                 # the mu rows the viscous part acts on: not Dirichlet (the bcs are fixed for the run)
@@ -596,9 +646,63 @@ class BlockPreconditioner:
             self.mass_assembled = True
         if self.doubly:
             assemble_into(self.screened_form, self.screened_full)
-            self.screened_full.createSubMatrix(self.index_sets["mu"], self.index_sets["mu"], submat=self.screened)
+            target = self.screened_mass if self.darcy_product else self.screened
+            self.screened_full.createSubMatrix(self.index_sets["mu"], self.index_sets["mu"], submat=target)
+            if self.darcy_product:
+                self._assemble_darcy_product(assemble_into)
         if self.viscous is not None:
             self._assemble_viscous()
+
+    def _create_darcy_product(self, pattern) -> None:
+        """B_f's and M_f's matrices on W and the screened matrix mass + B_f D_f^-1 B_f^T on the union
+        of their patterns (the product's is the P1 one of cells sharing a vertex: a velocity node
+        couples the multiplier's nodes of its cells), which later assemblies fill in place."""
+        problem = self.problem
+        self.water_rows = problem.owned_dofs(("u_f",))
+        self.darcy_full, self.water_mass = (pattern.matrix(problem.coupled_blocks(form), problem.component)
+                                            for form in self.darcy_forms)
+        self.diagonal, self.scaling = self.water_mass.createVecLeft(), self.water_mass.createVecLeft()
+        element = problem.collapsed["u_f"][0].ufl_element()
+        self.lumping = lumping_factor(element.cell().cellname(), element.degree())
+        # the product's pattern from the structure (the matrices hold explicit zeros until assembled)
+        product = self._darcy_operator(np.ones(self.water_rows.size))
+        self.screened_mass = self.screened
+        self.screened = self.screened_mass.duplicate(copy=True)
+        self.screened.axpy(1.0, product, structure=PETSc.Mat.Structure.DIFFERENT_NONZERO_PATTERN)
+        product.destroy()
+
+    def _darcy_operator(self, inverse_diagonal: np.ndarray) -> PETSc.Mat:
+        """The mu block of B diag(s) B^T, B the assembled B_f on W and s ``inverse_diagonal`` on the
+        u_f rows, 0 elsewhere: so the diagonal entries the assembly puts on Dirichlet and constrained
+        rows drop out, and only B_f D_f^-1 B_f^T is left."""
+        self.scaling.zeroEntries()
+        self.scaling.array[self.water_rows] = inverse_diagonal
+        scaled = self.darcy_full.duplicate(copy=True)
+        scaled.diagonalScale(R=self.scaling)
+        transposed = PETSc.Mat()
+        self.darcy_full.transpose(transposed)  # into a new matrix (without one petsc4py transposes in place)
+        full = scaled.matMult(transposed)
+        is_mu = self.index_sets["mu"]
+        product = full.createSubMatrix(is_mu, is_mu)
+        for temporary in (scaled, transposed, full):
+            temporary.destroy()
+        return product
+
+    def _assemble_darcy_product(self, assemble_into) -> None:
+        """The screened matrix at the current state: mass + B_f D_f^-1 B_f^T, D_f the lumped M_f (its
+        diagonal times :func:`lumping_factor`)."""
+        for form, matrix in zip(self.darcy_forms, (self.darcy_full, self.water_mass)):
+            assemble_into(form, matrix)
+        self.water_mass.getDiagonal(self.diagonal)
+        diagonal = self.diagonal.array_r[self.water_rows]
+        inverse = np.zeros_like(diagonal)
+        positive = diagonal > 0  # Dirichlet and constrained rows: their B_f column is zero anyway
+        inverse[positive] = 1.0 / (self.lumping * diagonal[positive])
+        product = self._darcy_operator(inverse)
+        self.screened.zeroEntries()
+        for part in (self.screened_mass, product):
+            self.screened.axpy(1.0, part, structure=PETSc.Mat.Structure.SUBSET_NONZERO_PATTERN)
+        product.destroy()
 
     def _assemble_viscous(self) -> None:
         """The Schur's viscous part w M_L^-1 (M_L the row-sum lumped mass) on the mu split's rows,

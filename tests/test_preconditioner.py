@@ -154,6 +154,51 @@ def test_quasi_static_krylov_counts_in_the_periodic_box(dim, level):
     assert sum(its) / len(its) <= 16, its
 
 
+# every block of the preconditioner solved exactly but the multiplier's: what is left is its Schur
+# approximation (and the 3D labels' elimination, exact with the transported-label variable)
+EXACT_BLOCKS = {"fieldsplit_velocity_label_transport": "true", "fieldsplit_labels_ksp_type": "preonly",
+                "fieldsplit_labels_pc_type": "lu", "fieldsplit_labels_pc_factor_mat_solver_type": "mumps",
+                "fieldsplit_velocity_nodal_pc_type": "lu", "fieldsplit_velocity_nodal_pc_factor_mat_solver_type": "mumps"}
+
+
+def test_schur_approximation_is_robust_to_friction_contrast():
+    """The walled cube of benchmarks/preconditioner_contrast.py (4 cells; a layer and a ball with
+    the friction C = 1e6 times the rest's; BDF2 at dt = 1e4, 2 steps), every block solved exactly
+    but the multiplier's, takes at most 45 Krylov iterations per Newton iteration, and at most 4.5
+    times the count at C = 1: measured 28.9 against 9.4 on 2 ranks. Bug it catches: the screened
+    part's Laplacian weighted pointwise (``fieldsplit_mu_darcy_product false``): 300 on 2 ranks,
+    every solve at the limit, where a continuous water velocity next to a jump of friction
+    takes the high friction and the pointwise P1 Laplacian does not see it."""
+    from porodolfinx.column import ColumnBox
+    from porodolfinx.driver import Driver
+
+    benchmark = walled_box_benchmark()
+    means = {}
+    for contrast in (1.0, 1e6):
+        spec = dict(benchmark.BASE, dim=3, level=4, solver="block", steps=2, sweep="contrast_walls", scheme="bdf2",
+                    dt=1e4, friction_contrast=contrast)
+        cfg = benchmark.case_config(spec)
+        options = {"porodolfinx_newton_" + key: value for key, value in EXACT_BLOCKS.items()}
+        with petsc_options(dict(options, porodolfinx_newton_ksp_atol=0.0)):
+            result = Driver(ColumnBox(cfg, benchmark.contrast_material(spec, cfg)), COMM, progress=False).run()
+        assert result.completed, result.message
+        its = result.stepper.linear_iterations
+        means[contrast] = sum(its) / len(its)
+    assert means[1e6] <= 45 and means[1e6] <= 4.5 * means[1.0], means
+
+
+@pytest.mark.fast
+@pytest.mark.parametrize("cell, degree, factor", [("interval", 2, 5 / 4), ("triangle", 2, 30 / 19),
+                                                  ("tetrahedron", 2, 35 / 18), ("triangle", 1, 2.0)])
+def test_lumping_factor_against_the_element_mass_by_hand(cell, degree, factor):
+    """sum(M) / trace(M) of the reference Lagrange mass matrix, against the entries by hand: P2
+    interval (4, 16, 4) / 30 on the diagonal; P2 triangle 1/30 at the vertices and 8/45 at the
+    edges (of the area); P2 tetrahedron 1/70 and 8/105; P1 triangle 1/6 each (of the area)."""
+    from porodolfinx.preconditioner import lumping_factor
+
+    assert abs(lumping_factor(cell, degree) - factor) < 1e-12
+
+
 def test_water_viscosity_keeps_krylov_counts_in_a_walled_box():
     """With the water's viscosity (mu_f = 1: at dt = 1e4 its Stokes operator dominates the inertia
     and the friction in the velocity block) quasi-static steps still take at most twice the Krylov
