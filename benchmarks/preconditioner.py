@@ -48,8 +48,19 @@ QUASI_STATIC_SWEEPS = ("dt_long", "dt_walls")
 # the water's viscosity mu_f in the walled box (BDF2, dt = 1e-2 and 1e4): at large dt the free
 # water is Stokes flow, whose Schur part is the viscous one of the multiplier's approximation
 VISCOSITY_SWEEP = "viscosity"
-WALLED_SWEEPS = ("dt_walls", VISCOSITY_SWEEP)
+# the friction contrast (benchmarks/preconditioner_contrast.py): a layer across the box and a ball
+# inclusion whose friction is ``friction_contrast`` times the rest's, in the walled and the
+# periodic box, BDF2 at dt = 1e4
+CONTRAST_SWEEPS = ("contrast_walls", "contrast_periodic")
+WALLED_SWEEPS = ("dt_walls", VISCOSITY_SWEEP, "contrast_walls")
 MUSCLE = {"kind": "patch", "S0": 0.3, "W": 0.25, "T": 1.0}
+# the high-friction regions, in the label X (they move with the solid), in the walled box [0, 1]^d;
+# the periodic box [-1/2, 1/2) x [0, 1)^(d-1) has them shifted by -1/2 along x. The muscle patch
+# sits at x = 0 (the walled box's left wall, the periodic box's centre), so the water it drives
+# meets the layer and flows round the inclusion
+CONTRAST_LAYER = dict(x=0.78, half_width=0.06)  # walled box: |X_0 - x| < half_width
+CONTRAST_BALL = dict(centre=0.28, radius=0.12)  # at (centre, 0.75, 0.75): |X - c| < radius
+CONTRAST_EDGE = 0.01  # the width of the regions' tanh edges (fixed: refinement resolves it)
 
 
 def case_config(spec: dict, fem: dict | None = None):
@@ -59,7 +70,7 @@ def case_config(spec: dict, fem: dict | None = None):
     dt, steps = spec["dt"], spec["steps"]
     # the quasi-static sweep: the contraction lasts over the steps (T >= 2 dt), so that every
     # step has work to do
-    quasi_static = spec["sweep"] in QUASI_STATIC_SWEEPS + (VISCOSITY_SWEEP,)
+    quasi_static = spec["sweep"] in QUASI_STATIC_SWEEPS + (VISCOSITY_SWEEP,) + CONTRAST_SWEEPS
     muscle = dict(MUSCLE, T=max(MUSCLE["T"], 2 * dt)) if quasi_static else MUSCLE
     walls = spec["sweep"] in WALLED_SWEEPS
     return config_from_dict({
@@ -76,6 +87,32 @@ def case_config(spec: dict, fem: dict | None = None):
                    "reuse_preconditioner": spec.get("reuse_preconditioner", False),
                    "reuse_jacobian": spec.get("reuse_jacobian", False)},
         "fem": fem or {}}, Config)
+
+
+def contrast_material(spec: dict, cfg):
+    """The uniform material with the friction ``spec['friction_contrast']`` times higher in the
+    layer and the ball (:data:`CONTRAST_LAYER`, :data:`CONTRAST_BALL`), with tanh edges."""
+    import ufl
+
+    from porodolfinx.materials import UniformMaterial
+
+    contrast = float(spec["friction_contrast"])
+    shift = 0.0 if spec["sweep"] in WALLED_SWEEPS else -0.5
+    dim = spec["dim"]
+    centre = [CONTRAST_BALL["centre"] + shift] + [0.75] * (dim - 1)
+    radius = CONTRAST_BALL["radius"]
+
+    def inside(signed):  # 1 where the signed distance ``signed`` > 0, 0 where < 0
+        return 0.5 * (1 + ufl.tanh(signed / spec.get("contrast_edge", CONTRAST_EDGE)))
+
+    def field(X):
+        layer = inside(CONTRAST_LAYER["half_width"] - abs(X[0] - CONTRAST_LAYER["x"] - shift))
+        # (r^2 - |X - c|^2) / 2r: the signed distance near the sphere, smooth at its centre
+        ball = inside((radius ** 2 - sum((X[i] - centre[i]) ** 2 for i in range(dim))) / (2 * radius))
+        return 1 + (contrast - 1) * ufl.max_value(layer, ball)
+
+    m = cfg.model
+    return UniformMaterial(g0=m.g0, rho_s0=m.rho_s0, friction_field=field if contrast != 1 else None)
 
 
 def run_case(spec: dict) -> dict:
@@ -95,7 +132,8 @@ def run_case(spec: dict) -> dict:
     PETSc.Options().setValue(cfg.solver.prefix + "newton_ksp_atol", 0.0)
     for key, value in spec.get("petsc_options", {}).items():  # more options of the Newton solver
         PETSc.Options().setValue(cfg.solver.prefix + "newton_" + key, value)
-    scenario = ColumnBox(cfg) if spec["sweep"] in WALLED_SWEEPS else PeriodicBox(cfg)
+    material = contrast_material(spec, cfg) if "friction_contrast" in spec else None
+    scenario = (ColumnBox if spec["sweep"] in WALLED_SWEEPS else PeriodicBox)(cfg, material)
     result = Driver(scenario, comm, progress=False).run()
     stepper = result.stepper
     newton = result.newton_iterations
