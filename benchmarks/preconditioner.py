@@ -103,7 +103,7 @@ def contrast_material(spec: dict, cfg):
     radius = CONTRAST_BALL["radius"]
 
     def inside(signed):  # 1 where the signed distance ``signed`` > 0, 0 where < 0
-        return 0.5 * (1 + ufl.tanh(signed / spec.get("contrast_edge", CONTRAST_EDGE)))
+        return 0.5 * (1 + ufl.tanh(signed / CONTRAST_EDGE))
 
     def field(X):
         layer = inside(CONTRAST_LAYER["half_width"] - abs(X[0] - CONTRAST_LAYER["x"] - shift))

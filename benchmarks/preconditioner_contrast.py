@@ -100,8 +100,7 @@ def targets(records: list[dict]) -> list[str]:
             ratios.append((max(by_c.values()) / by_c[1.0], key))
     for key, group in itertools.groupby(sorted(amg, key=lambda r: (r["dim"], r["box"], r["friction_contrast"], r["level"])),
                                         key=lambda r: (r["dim"], r["box"], r["friction_contrast"])):
-        its = [r["krylov_its_mean"] for r in group]
-        growths += [(b / a, key) for a, b in zip(its, its[1:])]
+        growths += [(growth, key) for growth in bench._growth([r["krylov_its_mean"] for r in group])]
     if ratios:
         ratio, (dim, box, level) = max(ratios)
         lines.append(f"- worst ratio to the contrast-1 count: {ratio:.2f} ({dim}D {box}, level {level}); target <= "
