@@ -56,8 +56,9 @@ preconditioning matrix P assembled from its own forms:
   with it, and the nodes next to the jump take the high friction: the P1 Laplacian weighted
   pointwise does not see that, B_f D_f^-1 B_f^T does. Walled box with a layer and a ball of
   friction C times the rest's (benchmarks/preconditioner_contrast.py), BDF2 at dt = 1e4, 3D, 4
-  cells, every block solved exactly (LU): C = 1e6 took 28.9 Krylov iterations per Newton
-  iteration against 292.5 (most solves at the limit of 300) with the pointwise Laplacian.
+  cells, every block but this one solved exactly (LU), 2 ranks: C = 1e6 took 28.9 Krylov
+  iterations per Newton iteration against 300 (every solve at its limit) with the pointwise
+  Laplacian (tests/test_preconditioner.py).
   (Weighting the P1 Laplacian by 1 / each cell's mean friction did worse than pointwise: 2D,
   16 cells, exact velocity solves, C = 1e6: 44.1 against 31.9.) The velocity split's AMG is
   not robust yet: with it, the same 3D box took 300 (the limit) and 2D 46.8 against 20.4 exact;
