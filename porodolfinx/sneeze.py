@@ -295,8 +295,12 @@ class Sneeze(Scenario):
         self.sponge = build_sponge_mesh(cfg.sponge, comm, self.markers, size_factor=cfg.mesh.size_factor,
                                         msh_file=cfg.mesh.file or cfg.mesh.save or None, reuse=bool(cfg.mesh.file))
         msh = self.msh = self.sponge.mesh
-        cells = comm.allreduce(msh.topology.index_map(msh.topology.dim).size_local)
-        self.say(f"mesh: {cells} cells in {time.perf_counter() - start:.1f} s; compiling the forms "
+        index_map = msh.topology.index_map(msh.topology.dim)
+        cells = comm.allreduce(index_map.size_local)
+        # distributed: after the partition no rank holds the whole mesh (gmsh's model is gone)
+        held = comm.allreduce(index_map.size_local + index_map.num_ghosts, op=MPI.MAX)
+        spread = f" (at most {held} on a rank, ghosts included)" if comm.size > 1 else ""
+        self.say(f"mesh: {cells} cells{spread} in {time.perf_counter() - start:.1f} s; compiling the forms "
                  "(minutes on the first run, then cached)")
         start = time.perf_counter()
         geo, m = cfg.sponge, cfg.material

@@ -167,3 +167,26 @@ def test_3d_default_mesh_resolves_the_wall(comm):
     assert geo.mirror
     sponge = build_sponge_mesh(geo, comm)
     assert cells_across_wall(sponge) >= 3.0
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_distributed_mesh_leaves_no_rank_the_whole_mesh(dim, comm):
+    """Once distributed, each rank holds its own cells and one layer of ghosts, and gmsh's model
+    (the whole mesh, built on rank 0) is gone from every rank. Serial: the one rank owns every cell
+    and has no ghost. Under mpirun -n 2: every cell owned once, each rank holding less than 70 % of
+    them (measured: 0.53 in 2D, 0.54 in 3D). Bugs it catches: the model meshed and kept on
+    every rank (``model_to_mesh`` from each rank's own model: cells counted twice), the gmsh model
+    not removed after the distribution (rank 0 keeps the whole mesh for the run)."""
+    import gmsh
+
+    geo = SpongeGeometry(dim=dim, coordinates="cartesian")
+    sponge = build_sponge_mesh(geo, comm, size_factor=COARSE[dim])
+    index_map = sponge.mesh.topology.index_map(dim)
+    held = index_map.size_local + index_map.num_ghosts
+    assert comm.allreduce(index_map.size_local, op=MPI.SUM) == index_map.size_global
+    if comm.size == 1:
+        assert held == index_map.size_global and index_map.num_ghosts == 0
+    else:
+        assert comm.allreduce(held, op=MPI.MAX) <= 0.7 * index_map.size_global
+        assert comm.allreduce(index_map.num_ghosts, op=MPI.MIN) > 0  # the ranks share an interface
+    assert "sponge" not in gmsh.model.list() and gmsh.model.getEntities() == []
