@@ -13,7 +13,9 @@ configuration runs in its own ``mpirun`` process (peak RSS is that run's own):
 
     /usr/bin/python3 benchmarks/cube_step.py [--level 15] [--steps 3] [--ranks 2] [--configs ...]
 
-``--configs`` runs only the named configurations and replaces their records in the JSON.
+``--configs`` runs only the named configurations; a run replaces the record of its
+configuration and level in the JSON and keeps the others (``--level 22 --configs
+kept_jacobian``: the 1.14M-unknown step).
 
 writes benchmarks/results/cube_step.json and .md: seconds per step (assembly, linear
 solve), Newton and Krylov iterations, Jacobian and preconditioner set-ups, peak RSS summed
@@ -37,28 +39,48 @@ from preconditioner import BASE, launch  # noqa: E402  (the same case and proces
 
 CONFIGS = {"fresh": {}, "kept": {"reuse_preconditioner": True},
            "kept_jacobian": {"reuse_preconditioner": True, "reuse_jacobian": True}}
-TARGET_SECONDS_PER_STEP = 30.0
-TARGET_KB_PER_UNKNOWN = 20.0
+# issue 36: at most 12 s per step at 362k unknowns, assembly at most a third of it, 12 KB per unknown
+TARGET_SECONDS_PER_STEP = 12.0
+TARGET_ASSEMBLY_SHARE = 1.0 / 3.0
+TARGET_KB_PER_UNKNOWN = 12.0
+# deal.II/ASPECT's matrix-based Q2-Q1 Stokes solve with AMG (Clevenger & Heister 2019): ns per
+# matrix nonzero per Krylov iteration, per core
+ANCHOR_NS_PER_NONZERO = 9.0
+
+
+def ns_per_nonzero(record: dict) -> float | None:
+    """Core-nanoseconds of the linear solves per Jacobian nonzero per Krylov iteration (the
+    preconditioner's set-ups included), or None without the nonzero count."""
+    nonzeros = record.get("jacobian_nonzeros")
+    iterations = sum(record.get("krylov_its", []))
+    if not nonzeros or not iterations:
+        return None
+    return 1e9 * record["linear_s_per_step"] * record["steps"] * record["ranks"] / (iterations * nonzeros)
 
 
 def render(records: list[dict], machine: str, command: str) -> str:
     lines = [f"Machine: {machine}. Command: `{command}`.", "",
-             "| preconditioner | unknowns | ranks | steps | Newton | Krylov per Newton (mean, max) | "
+             "| preconditioner | level | unknowns | ranks | steps | Newton | Krylov per Newton (mean, max) | "
              "Jacobians | preconditioner set-ups | s per step | assembly s per step | linear s per step | peak RSS MB (sum) | "
-             "KB per unknown | failure |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "KB per unknown | ns per nonzero per Krylov iteration (core) | failure |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in records:
         if "unknowns" not in r:
-            lines.append(f"| {r['label']} | | {r['ranks']} | {r['steps']} | | | | | | | | | | {r.get('failure', '')} |")
+            lines.append(f"| {r['label']} | {r['level']} | | {r['ranks']} | {r['steps']} | | | | | | | | | | | "
+                         f"{r.get('failure', '')} |")
             continue
         kb = 1024.0 * r["peak_rss_mb"] / r["unknowns"]
-        lines.append(f"| {r['label']} | {r['unknowns']} | {r['ranks']} | {r['steps']} | {r['newton_steps']} | "
+        ns = ns_per_nonzero(r)
+        lines.append(f"| {r['label']} | {r['level']} | {r['unknowns']} | {r['ranks']} | {r['steps']} | {r['newton_steps']} | "
                      f"{r['krylov_its_mean']:.1f}, {r['krylov_its_max']} | {r.get('jacobian_updates', '')} | "
                      f"{r.get('preconditioner_updates', '')} | "
                      f"{r['solve_s_per_step']:.1f} | {r['assembly_s_per_step']:.1f} | {r['linear_s_per_step']:.1f} | "
-                     f"{r['peak_rss_mb']:.0f} | {kb:.1f} | {r.get('failure', '')} |")
-    lines += ["", f"Targets: at most {TARGET_SECONDS_PER_STEP:g} s per step with assembly at most half of it; "
-              f"at most {TARGET_KB_PER_UNKNOWN:g} KB per unknown (peak RSS summed over ranks)."]
+                     f"{r['peak_rss_mb']:.0f} | {kb:.1f} | {'%.1f' % ns if ns else ''} | {r.get('failure', '')} |")
+    lines += ["", f"Targets (level 15): at most {TARGET_SECONDS_PER_STEP:g} s per step with assembly at most "
+              f"{TARGET_ASSEMBLY_SHARE:.0%} of it; at most {TARGET_KB_PER_UNKNOWN:g} KB per unknown (peak RSS summed over "
+              f"ranks). Anchor: about {ANCHOR_NS_PER_NONZERO:g} ns per nonzero per iteration (deal.II/ASPECT, "
+              "matrix-based Q2-Q1 Stokes with AMG, Clevenger & Heister 2019); ns here: the linear solves' seconds "
+              "times ranks over (Krylov iterations times the Jacobian's nonzeros), set-ups included."]
     return "\n".join(lines) + "\n"
 
 
@@ -76,13 +98,14 @@ def main():
             parser.error(f"--{name} {getattr(args, name)}: give 1 or more")
     from porodolfinx.io import write_text
 
-    records = json.loads(args.output.read_text()) if args.configs != list(CONFIGS) and args.output.exists() else []
+    # other configurations' and levels' records are kept (a run replaces its own)
+    records = json.loads(args.output.read_text()) if args.output.exists() else []
     for label in args.configs:
         spec = dict(BASE, dim=3, level=args.level, solver="block", ranks=args.ranks, steps=args.steps, sweep="h",
                     **CONFIGS[label])
         record = dict(launch(spec, args.timeout), label=label)
-        records = [r for r in records if r.get("label") != label] + [record]
-        records.sort(key=lambda r: list(CONFIGS).index(r["label"]))
+        records = [r for r in records if (r.get("label"), r.get("level")) != (label, args.level)] + [record]
+        records.sort(key=lambda r: (r["level"], list(CONFIGS).index(r["label"])))
         print(f"{label}: {record.get('failure') or '%.1f s per step' % record['solve_s_per_step']}", flush=True)
         write_text(args.output, json.dumps(records, indent=1) + "\n")
     machine = f"{platform.node()} ({platform.machine()}, {os.cpu_count()} cores)"

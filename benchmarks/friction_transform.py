@@ -20,13 +20,10 @@ import argparse
 import json
 import platform
 import sys
-import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
 from mpi4py import MPI
-from petsc4py import PETSc
 
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
@@ -34,9 +31,8 @@ sys.path.insert(0, str(REPO / "tests"))
 sys.path.insert(0, str(REPO / "benchmarks"))
 
 from porodolfinx.io import write_text  # noqa: E402
-from porodolfinx.sneeze import run_sneeze  # noqa: E402
 from porodolfinx.sneeze_config import SneezeConfig  # noqa: E402
-from sneeze_3d import first_cycle_config, render  # noqa: E402  (the 3D case and the table)
+from sneeze_3d import first_cycle_config, render, run_with_options  # noqa: E402  (the 3D case, the table)
 
 OPTION = "fieldsplit_velocity_friction_transform"
 
@@ -51,17 +47,7 @@ def case(dim: int) -> SneezeConfig:
 
 def run(dim: int, transform: bool, comm) -> dict:
     cfg = case(dim)
-    key = cfg.solver.prefix + "newton_" + OPTION
-    options = PETSc.Options()
-    options.setValue(key, "true" if transform else "false")
-    try:
-        with tempfile.TemporaryDirectory() as tmp:
-            path = comm.bcast(tmp if comm.rank == 0 else None)
-            start = time.perf_counter()
-            result = run_sneeze(cfg, path, comm, progress=False, plots=False)
-            wall = time.perf_counter() - start
-    finally:
-        options.delValue(key)
+    result, wall = run_with_options(cfg, comm, {OPTION: "true" if transform else "false"})
     series = {name: np.asarray(result.series[name], dtype=float)
               for name in ("newton_iterations", "krylov_iterations", "ostia_closed")}
     took = series["newton_iterations"] > 0

@@ -148,6 +148,7 @@ def run_case(spec: dict) -> dict:
                   linear_s_per_step=comm.allreduce(stepper.seconds["linear"], op=MPI.MAX) / steps,
                   assembly_s_per_step=comm.allreduce(stepper.seconds["assembly"], op=MPI.MAX) / steps,
                   peak_rss_mb=comm.allreduce(rss, op=MPI.SUM), peak_rss_mb_per_rank=comm.allreduce(rss, op=MPI.MAX),
+                  jacobian_nonzeros=int(stepper.A.getInfo(PETSc.Mat.InfoType.GLOBAL_SUM)["nz_used"]),
                   blas=loaded_blas(), failure=failure)
     return record if comm.rank == 0 else None
 

@@ -8,6 +8,12 @@ this process group, e.g. on 2 ranks:
 
     mpirun -n 2 /usr/bin/python3 benchmarks/sneeze_3d.py [--factors 2 1.4 1] [--model pump_off] [--output FILE.json]
 
+``--cycles 3`` runs the whole protocol instead; the record of ``porodolfinx sneeze --dim 3`` as it
+runs by default (benchmarks/results/sneeze_3d_protocol.json) is
+
+    mpirun -n 2 /usr/bin/python3 benchmarks/sneeze_3d.py --factors 1 --model default --cycles 3 \
+        --output benchmarks/results/sneeze_3d_protocol.json
+
 ``--model pump_off`` (the default, the record in benchmarks/results/sneeze_3d.*) switches off the
 pump, the water's viscosity and the osculum's plug, with k = 1e-10 m^2 and the ring at 0.2
 (:data:`PUMP_OFF_3D`): the issue's target of 80 % of the contraction's decrease out through the
@@ -21,7 +27,8 @@ left the body (seepage flux) against the shrinkage of the sponge at the end of t
 contraction (volumes of the whole sponge: four times the quarter's); and the cycle's outcomes
 of sneeze_summary.json: the inflation, the contraction's decrease, its share out through the
 osculum, the contraction front's measured speed (prescribed: 4 um/s). Writes FILE.json and
-FILE.md (default benchmarks/results/sneeze_3d.*).
+FILE.md (default benchmarks/results/sneeze_3d.*); each record also carries the run's whole
+sneeze_summary.json (``summary``) and its Newton and Krylov totals.
 """
 
 from __future__ import annotations
@@ -55,22 +62,47 @@ PUMP_OFF_3D = dict(material=dict(viscous_water=False, permeability=1e-10), pump=
 MODELS = {"pump_off": PUMP_OFF_3D, "default": {}}
 
 
-def first_cycle_config(factor: float, model: str = "pump_off") -> SneezeConfig:
-    """``porodolfinx sneeze --dim 3`` at mesh size factor ``factor``, its protocol's first cycle,
-    with the overrides of ``MODELS[model]``."""
+def first_cycle_config(factor: float, model: str = "pump_off", cycles: int = 1) -> SneezeConfig:
+    """``porodolfinx sneeze --dim 3`` at mesh size factor ``factor``, its protocol's first
+    ``cycles`` cycles, with the overrides of ``MODELS[model]``."""
     return (SneezeConfig().replace(**sneeze_overrides(3, {})).replace(**MODELS[model])
-            .replace(mesh=dict(size_factor=factor), protocol=dict(cycles=1)))
+            .replace(mesh=dict(size_factor=factor), protocol=dict(cycles=cycles)))
 
 
-def run(factor: float, comm, model: str = "pump_off") -> dict:
-    cfg = first_cycle_config(factor, model)
+def run_with_options(cfg: SneezeConfig, comm, options: dict[str, str]):
+    """(result, wall seconds) of the sneeze ``cfg`` in a temporary directory, with the PETSc
+    ``options`` set under its Newton solver's prefix for this run only."""
+    import time
+
+    from petsc4py import PETSc
+
+    from porodolfinx.sneeze import run_sneeze
+
+    keys = [cfg.solver.prefix + "newton_" + key for key in options]
+    database = PETSc.Options()
+    for key, value in zip(keys, options.values()):
+        database.setValue(key, value)
+    try:
+        with tempfile.TemporaryDirectory() as tmp:
+            path = comm.bcast(tmp if comm.rank == 0 else None)
+            start = time.perf_counter()
+            result = run_sneeze(cfg, path, comm, progress=False, plots=False)
+            return result, time.perf_counter() - start
+    finally:
+        for key in keys:
+            database.delValue(key)
+
+
+def run(factor: float, comm, model: str = "pump_off", cycles: int = 1) -> dict:
+    cfg = first_cycle_config(factor, model, cycles)
     with tempfile.TemporaryDirectory() as tmp:
         path = comm.bcast(tmp if comm.rank == 0 else None)
         scenario = Sneeze(cfg, plots=False)
         result = Driver(scenario, comm, outdir=path, progress=comm.rank == 0).run()
         written = Path(path) / "sneeze_summary.json"
         summary = json.loads(written.read_text()) if comm.rank == 0 and written.is_file() else {"cycles": []}
-    cycle = (comm.bcast(summary)["cycles"] or [{}])[0]
+    summary = comm.bcast(summary)
+    cycle = (summary["cycles"] or [{}])[0]
     st = result.stepper
     msh = st.msh
     steps = max(result.steps, 1)
@@ -80,7 +112,7 @@ def run(factor: float, comm, model: str = "pump_off") -> dict:
     per_newton = krylov / np.maximum(newton[:krylov.size], 1)
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     slowest = lambda value: comm.allreduce(value, op=MPI.MAX)  # noqa: E731
-    return dict(size_factor=factor, completed=result.completed, message=result.message, ranks=comm.size,
+    return dict(size_factor=factor, cycles=cycles, completed=result.completed, message=result.message, ranks=comm.size,
                 cells=comm.allreduce(msh.topology.index_map(msh.topology.dim).size_local),
                 cells_across_wall=cells_across_wall(scenario.sponge),
                 unknowns=st.W.dofmap.index_map.size_global * st.W.dofmap.index_map_bs, steps=result.steps,
@@ -96,7 +128,8 @@ def run(factor: float, comm, model: str = "pump_off") -> dict:
                 inflation_mm3=cycle.get("inflation_volume_increase", np.nan),
                 contraction_decrease_mm3=cycle.get("contraction_volume_decrease", np.nan),
                 osculum_share=cycle.get("osculum_share", np.nan),
-                front_um_s=(cycle.get("front_speed") or {}).get("measured_um_s", np.nan))
+                front_um_s=(cycle.get("front_speed") or {}).get("measured_um_s", np.nan),
+                newton_iterations=int(newton.sum()), krylov_iterations=int(krylov.sum()), summary=summary)
 
 
 COLUMNS = [("size_factor", "size factor", "{:g}"), ("cells", "cells", "{}"),
@@ -129,17 +162,23 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--factors", type=float, nargs="+", default=[1.0])
     parser.add_argument("--model", choices=sorted(MODELS), default="pump_off")
+    parser.add_argument("--cycles", type=int, default=1,
+                        help="cycles of the protocol (3: the full protocol of porodolfinx sneeze --dim 3)")
     parser.add_argument("--output", type=Path, default=REPO / "benchmarks" / "results" / "sneeze_3d.json")
     args = parser.parse_args()
     if min(args.factors) <= 0:
         parser.error(f"--factors {args.factors}: size factors must be > 0")
+    if args.cycles < 1:
+        parser.error(f"--cycles {args.cycles}: must be at least 1")
     comm = MPI.COMM_WORLD
     records = []
     meta = dict(machine=f"{platform.node()} ({platform.machine()})", ranks=comm.size,
                 command=f"mpirun -n {comm.size} /usr/bin/python3 benchmarks/sneeze_3d.py --factors "
-                        + " ".join(f"{f:g}" for f in args.factors) + f" --model {args.model}")
+                        + " ".join(f"{f:g}" for f in args.factors) + f" --model {args.model} --cycles {args.cycles}"
+                        + (f" --output {args.output.resolve().relative_to(REPO)}"
+                           if args.output.resolve().is_relative_to(REPO) else f" --output {args.output}"))
     for factor in args.factors:
-        records.append(run(factor, comm, args.model))
+        records.append(run(factor, comm, args.model, args.cycles))
         if comm.rank == 0:  # kept up to date: nothing lost if a finer level is stopped
             write_text(args.output, json.dumps(dict(meta=meta, records=records), indent=1) + "\n")
             write_text(args.output.with_suffix(".md"), render(records, meta))

@@ -208,7 +208,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     dim_help = ("2D: the axisymmetric (r, z) section (default; [sponge] coordinates = 'cartesian' for a plane "
                 "section), or 3D: the quarter model (defaults: porodolfinx/presets/sneeze_3d.toml; its "
-                "three cycles took 1 h 23 min on 2 ranks of a shared 2-core machine, "
+                "three cycles took 1 h 0 min on 2 ranks of an idle 2-core machine, "
                 "benchmarks/results/sneeze_3d_protocol.json)")
 
     run = add("run", _cmd_run, "solve the model with FEniCSx on the periodic interval [-L, L) (MPI-parallel)")
