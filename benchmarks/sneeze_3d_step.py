@@ -7,7 +7,7 @@ iterations, seconds of assembly (Jacobian, preconditioning matrices and the Schu
 of the linear solves (set-ups included), both per Newton iteration, and the wall time of the
 steps (slowest rank). Run in this process group:
 
-    mpirun -n 2 /usr/bin/python3 benchmarks/sneeze_3d_step.py [--variants default ...] [--steps 2]
+    mpirun -n 2 /usr/bin/python3 benchmarks/sneeze_3d_step.py [--variants default ...] [--steps 2] [--append]
 
 Writes benchmarks/results/sneeze_3d_step.{json,md} (``--output``), rewritten after every variant.
 """
@@ -40,6 +40,7 @@ VARIANTS = {
     "velocity_amg_aggressive": ({AMG + "coarsen_type": "HMIS", AMG + "interp_type": "ext+i", AMG + "P_max": "4",
                                  AMG + "agg_nl": "1"}, {}),
     "velocity_amg_one_sweep": ({AMG + "grid_sweeps_all": "1"}, {}),
+    "one_sweep_kept_preconditioner": ({AMG + "grid_sweeps_all": "1"}, {"reuse_preconditioner": True}),
 }
 
 
@@ -70,6 +71,7 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--variants", nargs="+", choices=list(VARIANTS), default=list(VARIANTS))
     parser.add_argument("--steps", type=int, default=2)
+    parser.add_argument("--append", action="store_true", help="keep the other variants' records of --output")
     parser.add_argument("--output", type=Path, default=REPO / "benchmarks" / "results" / "sneeze_3d_step.json")
     args = parser.parse_args()
     if args.steps < 1:
@@ -79,6 +81,10 @@ def main():
                 command=f"mpirun -n {comm.size} /usr/bin/python3 benchmarks/sneeze_3d_step.py --steps {args.steps} "
                         "--variants " + " ".join(args.variants))
     records = []
+    if args.append and args.output.is_file():
+        kept = json.loads(args.output.read_text())
+        records = [r for r in kept["records"] if r["variant"] not in args.variants]
+        meta["command"] = kept["meta"]["command"] + "; then " + meta["command"] + " --append"
     for name in args.variants:
         records.append(run(name, args.steps, comm))
         if comm.rank == 0:
