@@ -45,6 +45,7 @@ import numpy as np
 
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
+sys.path.insert(0, str(REPO / "tests"))
 
 # a column is equal when max |a - b| <= TOLERANCE max |b| + FLOOR (as tests/test_interval.py):
 # relative for columns of size, absolute (in their units: mm^3, s, ...) for those that are zero
@@ -99,8 +100,9 @@ def launch(case: str, ranks: int, outdir: Path, mesh: dict, timeout: float) -> d
     """``mpirun -n ranks`` of the worker; its measured.json, or the failure."""
     from porodolfinx.io import read_timeseries
 
-    env = {k: v for k, v in os.environ.items() if not k.startswith(("OMPI_", "PMIX_", "PRTE_"))}
-    env.update(OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
+    from helpers import clean_env  # tests/helpers.py: without mpirun's variables, the repo on the path
+
+    env = clean_env()
     command = ["mpirun", "-n", str(ranks), "--oversubscribe", sys.executable, str(Path(__file__).resolve()),
                "--worker", case, "--outdir", str(outdir), "--mesh", json.dumps(mesh)]
     start = time.perf_counter()

@@ -296,7 +296,7 @@ class Sneeze(Scenario):
                                         msh_file=cfg.mesh.file or cfg.mesh.save or None, reuse=bool(cfg.mesh.file))
         msh = self.msh = self.sponge.mesh
         index_map = msh.topology.index_map(msh.topology.dim)
-        cells = comm.allreduce(index_map.size_local)
+        cells = index_map.size_global
         # distributed: after the partition no rank holds the whole mesh (gmsh's model is gone)
         held = comm.allreduce(index_map.size_local + index_map.num_ghosts, op=MPI.MAX)
         spread = f" (at most {held} on a rank, ghosts included)" if comm.size > 1 else ""
