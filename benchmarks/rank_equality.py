@@ -10,7 +10,10 @@ Cases (the commands' own defaults otherwise, pump on):
   (``[mesh] save``); the other rank counts read that file (``[mesh] file``), so both ways in are
   distributed;
 - ``3d_mumps``: the same with ``[solver] linear_solver = "mumps"`` (a direct solve: what is
-  left of a difference is the partition's, not the Krylov solve's tolerance).
+  left of a difference is the partition's, not the Krylov solve's tolerance);
+- ``3d_tight``: ``3d`` (the block solver) with Newton to its round-off floor (``atol = 1e-14``)
+  and the Krylov solve to ``linear_rtol = 1e-10``: whether the block solver's difference is its
+  tolerances' or the partition's.
 
 Each run is a separate ``mpirun -n N`` of this script (``--worker``; ``--oversubscribe``, so 4
 ranks run on 2 cores: a check of correctness, not of speed). A run writes its time series
@@ -54,7 +57,9 @@ TOLERANCE = 1e-10
 FLOOR = 1e-14
 COUNTERS = ("newton_iterations", "krylov_iterations")
 CASES = {"2d": dict(dim=2, size_factor=2.0), "3d": dict(dim=3, size_factor=3.0),
-         "3d_mumps": dict(dim=3, size_factor=3.0, solver=dict(linear_solver="mumps"))}
+         "3d_mumps": dict(dim=3, size_factor=3.0, solver=dict(linear_solver="mumps")),
+         # the block solver with Newton to its round-off floor and the Krylov solve to 1e-10
+         "3d_tight": dict(dim=3, size_factor=3.0, solver=dict(atol=1e-14, linear_rtol=1e-10))}
 
 
 def case_config(case: str, mesh: dict):

@@ -41,6 +41,13 @@ VARIANTS = {
                                  AMG + "agg_nl": "1"}, {}),
     "velocity_amg_one_sweep": ({AMG + "grid_sweeps_all": "1"}, {}),
     "one_sweep_kept_preconditioner": ({AMG + "grid_sweeps_all": "1"}, {"reuse_preconditioner": True}),
+    "velocity_amg_threshold_0.8": ({AMG + "strong_threshold": "0.8"}, {}),
+    "velocity_amg_threshold_0.8_one_sweep": ({AMG + "strong_threshold": "0.8", AMG + "grid_sweeps_all": "1"}, {}),
+    "velocity_amg_hmis_threshold_0.8_one_sweep": ({AMG + "strong_threshold": "0.8", AMG + "grid_sweeps_all": "1",
+                                                   AMG + "coarsen_type": "HMIS", AMG + "interp_type": "ext+i",
+                                                   AMG + "P_max": "4"}, {}),
+    "kept_jacobian": ({}, {"reuse_jacobian": True}),
+    "kept_jacobian_one_sweep": ({AMG + "grid_sweeps_all": "1"}, {"reuse_jacobian": True}),
 }
 
 

@@ -174,7 +174,7 @@ def test_distributed_mesh_leaves_no_rank_the_whole_mesh(dim, comm):
     """Once distributed, each rank holds its own cells and one layer of ghosts, and gmsh's model
     (the whole mesh, built on rank 0) is gone from every rank. Serial: the one rank owns every cell
     and has no ghost. Under mpirun -n 2: every cell owned once, each rank holding less than 70 % of
-    them (measured: 0.53 in 2D, 0.54 in 3D). Bugs it catches: the model meshed and kept on
+    them (measured: 0.53 in 2D, 0.53 in 3D). Bugs it catches: the model meshed and kept on
     every rank (``model_to_mesh`` from each rank's own model: cells counted twice), the gmsh model
     not removed after the distribution (rank 0 keeps the whole mesh for the run)."""
     import gmsh
