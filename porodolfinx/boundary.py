@@ -63,6 +63,7 @@ from petsc4py import PETSc
 
 from .config import ConfigError
 from .layout import LABEL_OF_PHASE, LAYOUT, VELOCITY_OF_PHASE
+from .parallel import coordinate_scale
 
 PHASES = ("fluid", "solid")
 
@@ -307,9 +308,9 @@ class Boundary:
         facets = self.facets(condition.marker)
         fdim = self.msh.topology.dim - 1
         nodes = cpp.mesh.entities_to_geometry(self.msh._mesh, fdim, facets, False)  # noqa: SLF001 (0.5.2 API)
-        off = float(np.abs(self.msh.geometry.x[nodes][..., 0]).max(initial=0.0))
-        scale = max(1.0, float(np.abs(self.msh.geometry.x).max(initial=0.0)))
-        if self.msh.comm.allreduce(off, op=MPI.MAX) > 1e-10 * scale:
+        # the distance and the scale over every rank, so that all ranks raise or none does
+        off = self.msh.comm.allreduce(float(np.abs(self.msh.geometry.x[nodes][..., 0]).max(initial=0.0)), op=MPI.MAX)
+        if off > 1e-10 * max(1.0, coordinate_scale(self.msh)):
             raise BoundaryError(f"[boundary] {condition.marker} = 'axis': its facets must lie on the axis r = x[0] = 0 "
                                 f"(some are {off:.3g} from it)")
 

@@ -122,10 +122,10 @@ class Axisymmetric(Cartesian):
         """Refuse a mesh that reaches r < 0 (collective)."""
         from mpi4py import MPI
 
-        x = self.msh.geometry.x
-        r_min = self.msh.comm.allreduce(float(x[:, 0].min(initial=math.inf)), op=MPI.MIN)
-        scale = self.msh.comm.allreduce(float(abs(x).max(initial=0.0)), op=MPI.MAX)
-        if r_min < -1e-12 * max(1.0, scale):
+        from .parallel import coordinate_scale
+
+        r_min = self.msh.comm.allreduce(float(self.msh.geometry.x[:, 0].min(initial=math.inf)), op=MPI.MIN)
+        if r_min < -1e-12 * max(1.0, coordinate_scale(self.msh)):
             raise CoordinatesError(f"[model] coordinates = 'axisymmetric': the mesh reaches r = x[0] = {r_min:.4g} "
                                    "< 0; it must lie in the half-plane r >= 0, the axis at r = 0")
 

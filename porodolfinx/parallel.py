@@ -17,3 +17,12 @@ def root_print(*args, comm: MPI.Comm | None = None, **kwargs) -> None:
     """print() on rank 0 only."""
     if is_root(comm):
         print(*args, **kwargs, flush=True)
+
+
+def coordinate_scale(msh) -> float:
+    """The largest |x| of any coordinate of the mesh's nodes, over every rank (collective; the
+    length scale of the round-off tolerances of geometric checks)."""
+    import numpy as np
+
+    local = float(np.abs(msh.geometry.x).max(initial=0.0))
+    return msh.comm.allreduce(local, op=MPI.MAX)

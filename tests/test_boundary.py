@@ -164,3 +164,19 @@ def test_unknown_marker_phase_and_condition_are_refused():
         NoSlip("top", ("liquid",))
     with pytest.raises(BoundaryError, match="'slippery': not a porodolfinx.boundary.Condition"):
         Boundary(None, None, MARKERS, ("slippery",))
+
+
+@pytest.mark.fast
+def test_an_axis_off_r_equal_zero_is_refused(comm):
+    """An :class:`Axis` on the box's left side x = -1 is refused on every rank, naming the marker
+    and the distance; on the side x = 0 of a box [0, 2] x [0, 2] it is accepted. Bugs it
+    catches: no check at all (the axis condition then imposes u_r = 0 on a wall)."""
+    from porodolfinx.boundary import Axis
+
+    msh, tags = tagged_box(comm, 4)
+    with pytest.raises(BoundaryError, match=r"left = 'axis'.*\(some are 1 from it\)"):
+        Boundary(msh, tags, MARKERS, (Axis("left"),)).check_axis(Axis("left"))
+    shifted = mesh.create_rectangle(comm, [[0.0, 0.0], [2.0, 2.0]], [4, 4], mesh.CellType.triangle)
+    facets = mesh.locate_entities_boundary(shifted, 1, lambda x: np.isclose(x[0], 0.0))
+    axis_tags = mesh.meshtags(shifted, 1, np.sort(facets), np.full(len(facets), 1, dtype=np.int32))
+    Boundary(shifted, axis_tags, {"axis": 1}, (Axis("axis"),)).check_axis(Axis("axis"))
