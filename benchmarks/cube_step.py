@@ -15,7 +15,7 @@ configuration runs in its own ``mpirun`` process (peak RSS is that run's own):
 
 ``--configs`` runs only the named configurations; a run replaces the record of its
 configuration and level in the JSON and keeps the others (``--level 22 --configs
-kept_jacobian``: the 1.14M-unknown step).
+kept_jacobian``: the 1,105,667-unknown step).
 
 writes benchmarks/results/cube_step.json and .md: seconds per step (assembly, linear
 solve), Newton and Krylov iterations, Jacobian and preconditioner set-ups, peak RSS summed

@@ -113,7 +113,7 @@ def run(factor: float, comm, model: str = "pump_off", cycles: int = 1) -> dict:
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     slowest = lambda value: comm.allreduce(value, op=MPI.MAX)  # noqa: E731
     return dict(size_factor=factor, cycles=cycles, completed=result.completed, message=result.message, ranks=comm.size,
-                cells=comm.allreduce(msh.topology.index_map(msh.topology.dim).size_local),
+                cells=msh.topology.index_map(msh.topology.dim).size_global,
                 cells_across_wall=cells_across_wall(scenario.sponge),
                 unknowns=st.W.dofmap.index_map.size_global * st.W.dofmap.index_map_bs, steps=result.steps,
                 newton_per_step_mean=float(newton.mean()), newton_per_step_max=int(newton.max()),

@@ -14,7 +14,6 @@ import dataclasses
 from mpi4py import MPI
 
 from porodolfinx.config import ConfigError
-from porodolfinx.partition import model_to_mesh
 
 try:  # the C library may be missing where only other parts are used
     import gmsh
@@ -56,6 +55,8 @@ def build_sphere_octant(comm: MPI.Comm, radius: float, cells_per_radius: int, di
         raise ConfigError(f"[sphere] radius = {radius!r}: must be > 0")
     if not (isinstance(cells_per_radius, int) and cells_per_radius >= 1):
         raise ConfigError(f"[mesh] cells_per_radius = {cells_per_radius!r}: must be an integer >= 1")
+    from dolfinx.io import gmshio
+
     gmsh.initialize()
     gmsh.option.setNumber("General.Terminal", 0)
     gmsh.model.add("sphere")
@@ -86,7 +87,7 @@ def build_sphere_octant(comm: MPI.Comm, radius: float, cells_per_radius: int, di
         gmsh.model.mesh.setSize(gmsh.model.getEntities(0), radius / cells_per_radius)
         gmsh.model.mesh.generate(dim)
         gmsh.model.mesh.setOrder(1)
-    msh, cell_tags, facet_tags = model_to_mesh(gmsh.model, comm, 0, gdim=dim)
+    msh, cell_tags, facet_tags = gmshio.model_to_mesh(gmsh.model, comm, 0, gdim=dim)
     gmsh.model.remove()
     cell_tags.name, facet_tags.name = "cell_tags", "facet_tags"
     return SphereMesh(msh, cell_tags, facet_tags, markers, radius)

@@ -39,7 +39,6 @@ from mpi4py import MPI
 
 from porodolfinx.config import ConfigError
 from porodolfinx.fibres import HoopFibre, RingFibre, SegmentFibre, SheetFibre
-from porodolfinx.partition import model_to_mesh
 
 try:  # the C library may be missing where only the analytic parts are used
     import gmsh
@@ -562,6 +561,8 @@ def build_sponge_mesh(geo: SpongeGeometry, comm: MPI.Comm = MPI.COMM_WORLD, mark
     """
     if gmsh is None:
         raise GeometryError("gmsh is not available (install python3-gmsh)")
+    from dolfinx.io import gmshio
+
     gmsh.initialize()  # gmsh 4.8 has no isInitialized; a second initialize is harmless
     gmsh.option.setNumber("General.Terminal", 0)
     gmsh.model.add("sponge")
@@ -592,7 +593,7 @@ def build_sponge_mesh(geo: SpongeGeometry, comm: MPI.Comm = MPI.COMM_WORLD, mark
                     for pair in pairs:
                         edges.append([gmsh.model.mesh.getNode(int(n))[0][:geo.dim] for n in pair])
             fibre_edges[group] = np.array(edges).reshape(-1, 2, geo.dim)
-    msh, cell_tags, facet_tags = model_to_mesh(gmsh.model, comm, 0, gdim=geo.dim)
+    msh, cell_tags, facet_tags = gmshio.model_to_mesh(gmsh.model, comm, 0, gdim=geo.dim)
     gmsh.model.remove()
     cell_tags.name, facet_tags.name = "cell_tags", "facet_tags"
     return SpongeMesh(msh, cell_tags, facet_tags, geo, markers, fibre_edges)

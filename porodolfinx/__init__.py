@@ -19,3 +19,14 @@ def _quiet_jit_build_log() -> None:
 
 
 _quiet_jit_build_log()
+
+
+def _deterministic_partitions() -> None:
+    """PT-Scotch on one thread, so that a mesh on N ranks is split the same way in every run
+    (porodolfinx/partition.py)."""
+    from .partition import single_threaded_scotch
+
+    single_threaded_scotch()
+
+
+_deterministic_partitions()

@@ -26,7 +26,6 @@ from .diagnostics import StateValue, StepIntegral, integral
 from .exports import AxisProfiles
 from .interval import PROFILE_FIELDS, PeriodicBox, set_initial_labels
 from .muscle import LabelMuscle
-from .partition import cell_partitioner
 from .timestepping import TimeStepper
 
 FACE_MARKERS = {"left": 1, "right": 2, "bottom": 3, "top": 4, "back": 5, "front": 6}
@@ -47,15 +46,13 @@ def column_mesh(cfg: Config, comm: MPI.Comm):
     upper = column_extent(cfg)
     tensor = d.cell == "tensor"
     if d.dim == 1:
-        msh = mesh.create_interval(comm, d.cells, [0.0, d.L], partitioner=cell_partitioner())
+        msh = mesh.create_interval(comm, d.cells, [0.0, d.L])
     elif d.dim == 2:
         kind = mesh.CellType.quadrilateral if tensor else mesh.CellType.triangle
-        msh = mesh.create_rectangle(comm, [np.zeros(2), upper], [d.cells, d.cross_cells], kind,
-                                     partitioner=cell_partitioner())
+        msh = mesh.create_rectangle(comm, [np.zeros(2), upper], [d.cells, d.cross_cells], kind)
     else:
         kind = mesh.CellType.hexahedron if tensor else mesh.CellType.tetrahedron
-        msh = mesh.create_box(comm, [np.zeros(3), upper], [d.cells, d.cross_cells, d.cross_cells], kind,
-                               partitioner=cell_partitioner())
+        msh = mesh.create_box(comm, [np.zeros(3), upper], [d.cells, d.cross_cells, d.cross_cells], kind)
     fdim = msh.topology.dim - 1
     indices, values = [], []
     for face, marker in FACE_MARKERS.items():

@@ -22,7 +22,6 @@ from .exports import AxisProfiles
 from .initial import initial_labels
 from .muscle import LabelMuscle
 from .output1d import Solution1D
-from .partition import cell_partitioner
 from .scenario import Scenario, Schedule
 from .timestepping import TimeStepper, step_counts
 
@@ -44,16 +43,15 @@ def periodic_box_mesh(cfg: Config, comm: MPI.Comm):
     """[-L, L] x [0, width]^(dim-1), ``cells`` along x and ``cross_cells`` across."""
     d = cfg.domain
     if d.dim == 1:
-        return mesh.create_interval(comm, d.cells, [-d.L, d.L], partitioner=cell_partitioner())
+        return mesh.create_interval(comm, d.cells, [-d.L, d.L])
     tensor = d.cell == "tensor"
     if d.dim == 2:
         kind = mesh.CellType.quadrilateral if tensor else mesh.CellType.triangle
         return mesh.create_rectangle(comm, [np.array([-d.L, 0.0]), np.array([d.L, d.width])],
-                                     [d.cells, d.cross_cells], kind, partitioner=cell_partitioner())
+                                     [d.cells, d.cross_cells], kind)
     kind = mesh.CellType.hexahedron if tensor else mesh.CellType.tetrahedron
     return mesh.create_box(comm, [np.array([-d.L, 0.0, 0.0]), np.array([d.L, d.width, d.width])],
-                           [d.cells, d.cross_cells, d.cross_cells], kind,
-                           partitioner=cell_partitioner())
+                           [d.cells, d.cross_cells, d.cross_cells], kind)
 
 
 def periodic_box_map(cfg: Config):

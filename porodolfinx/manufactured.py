@@ -42,7 +42,6 @@ from .forms import Fields, Rates, measure
 from .kinematics import identity
 from .materials import UniformMaterial
 from .muscle import LabelMuscle
-from .partition import cell_partitioner
 from .scenario import Scenario, Schedule
 from .layout import LAYOUT
 from .timestepping import SolverError, TimeStepper
@@ -167,12 +166,10 @@ def box_mesh(dim: int, cells: int, comm: MPI.Comm):
     """[-1/2, 1/2] x [0, 1]^(d-1) with ``cells`` simplices per side (an interval in 1D)."""
     lower, upper = [-0.5] + [0.0] * (dim - 1), [0.5] + [1.0] * (dim - 1)
     if dim == 1:
-        return mesh.create_interval(comm, cells, [-0.5, 0.5], partitioner=cell_partitioner())
+        return mesh.create_interval(comm, cells, [-0.5, 0.5])
     if dim == 2:
-        return mesh.create_rectangle(comm, [np.array(lower), np.array(upper)], [cells] * 2, mesh.CellType.triangle,
-                                     partitioner=cell_partitioner())
-    return mesh.create_box(comm, [np.array(lower), np.array(upper)], [cells] * 3, mesh.CellType.tetrahedron,
-                           partitioner=cell_partitioner())
+        return mesh.create_rectangle(comm, [np.array(lower), np.array(upper)], [cells] * 2, mesh.CellType.triangle)
+    return mesh.create_box(comm, [np.array(lower), np.array(upper)], [cells] * 3, mesh.CellType.tetrahedron)
 
 
 @dataclasses.dataclass
