@@ -11,9 +11,16 @@ Cases (the commands' own defaults otherwise, pump on):
   distributed;
 - ``3d_mumps``: the same with ``[solver] linear_solver = "mumps"`` (a direct solve: what is
   left of a difference is the partition's, not the Krylov solve's tolerance);
-- ``3d_tight``: ``3d`` (the block solver) with Newton to its round-off floor (``atol = 1e-14``)
-  and the Krylov solve to ``linear_rtol = 1e-10``: whether the block solver's difference is its
-  tolerances' or the partition's.
+- ``3d_tight``: ``3d`` (the block solver) with Newton to ``atol = 1e-14`` and the Krylov solve
+  to ``linear_rtol = 1e-10``;
+- ``3d_roundoff``: ``3d`` with Newton's atol below any residual it can reach (``1e-18``: it stops
+  at its round-off floor, a residual under 1e-12 that no longer gains a factor 10, or an
+  increment under ``rtol`` of the state) and the Krylov solve to ``linear_rtol = 1e-12``.
+  ``3d_tight`` stops at a residual of 1e-14, which the Jacobian's inverse amplifies into the
+  velocities (its Krylov solve to 1e-12 instead of 1e-10 left the difference at 1.4e-9:
+  measured, not kept: it is Newton's stopping residual, not the Krylov solve's); these three
+  cases show whether the block solver's difference between partitions is its tolerances' or
+  the partition's.
 
 Each run is a separate ``mpirun -n N`` of this script (``--worker``; ``--oversubscribe``, so 4
 ranks run on 2 cores: a check of correctness, not of speed). A run writes its time series
@@ -26,7 +33,7 @@ incompressible bath); the solver's counters
 Krylov count depends on the partition wherever the preconditioner does (AMG, ASM) and is shown,
 not compared. Run serially (it starts the mpiruns itself):
 
-    /usr/bin/python3 benchmarks/rank_equality.py [--cases 2d 3d 3d_mumps] [--ranks 1 2 4]
+    /usr/bin/python3 benchmarks/rank_equality.py [--cases 2d 3d 3d_mumps 3d_tight 3d_roundoff] [--ranks 1 2 4]
 
 Writes benchmarks/results/rank_equality.{json,md} (``--output``), rewritten after every run.
 """
@@ -58,8 +65,10 @@ FLOOR = 1e-14
 COUNTERS = ("newton_iterations", "krylov_iterations")
 CASES = {"2d": dict(dim=2, size_factor=2.0), "3d": dict(dim=3, size_factor=3.0),
          "3d_mumps": dict(dim=3, size_factor=3.0, solver=dict(linear_solver="mumps")),
-         # the block solver with Newton to its round-off floor and the Krylov solve to 1e-10
-         "3d_tight": dict(dim=3, size_factor=3.0, solver=dict(atol=1e-14, linear_rtol=1e-10))}
+         # the block solver with Newton to atol 1e-14 and the Krylov solve to 1e-10
+         "3d_tight": dict(dim=3, size_factor=3.0, solver=dict(atol=1e-14, linear_rtol=1e-10)),
+         # the block solver with Newton to its round-off floor (an atol it cannot reach)
+         "3d_roundoff": dict(dim=3, size_factor=3.0, solver=dict(atol=1e-18, linear_rtol=1e-12))}
 
 
 def case_config(case: str, mesh: dict):
@@ -170,12 +179,18 @@ def table(records: list[dict], meta: dict) -> str:
              "| case | ranks | cells | unknowns | most cells on a rank (ghosts incl.) | peak RSS MB max / sum | "
              "set-up s | steps s | speed-up of the steps | worst column: max diff / max | zero columns: max diff "
              f"| Krylov total (this / 1 rank) | equal to {TOLERANCE:g} |", "|---" * 13 + "|"]
+    records = sorted(records, key=lambda r: (list(CASES).index(r["case"]), r["ranks"]))
     lines += [row(r) for r in records]
     lines += ["", f"Equal: every column within {TOLERANCE:g} of its largest value plus {FLOOR:g} (as "
               "tests/test_interval.py); columns smaller than "
               f"{FLOOR / TOLERANCE:g} (zero but for round-off) are shown by their absolute difference, the rest "
               "by the relative one. Newton's counts must be equal; the Krylov count depends on the partition "
-              "where the preconditioner does and is shown, not compared."]
+              "where the preconditioner does and is shown, not compared.", "",
+              "Cases (the command's defaults but for these; size factor and `[solver]` keys):", ""]
+    shown = dict.fromkeys(r["case"] for r in records)
+    lines += [f"- {case}: dim {CASES[case]['dim']}, size factor {CASES[case]['size_factor']:g}"
+              + "".join(f", {key} = {value}" for key, value in CASES[case].get("solver", {}).items())
+              for case in shown]
     return "\n".join(lines) + "\n"
 
 
