@@ -37,7 +37,7 @@ from .pump import SlipPump
 from .scenario import Scenario, Schedule
 from .sneeze_config import SneezeConfig
 from .sneeze_diagnostics import MM, SneezeDiagnostics, sneeze_columns
-from .sneeze_plots import FlowAnimation, FlowSnapshots, plot_kymograph, plot_sneeze
+from .sneeze_plots import FlowAnimation, FlowSampler, FlowSnapshots, plot_kymograph, plot_sneeze
 from .sneeze_protocol import SneezeSchedule
 from .sneeze_summary import FrontSampler, write_summary
 from .timestepping import TimeStepper
@@ -393,7 +393,8 @@ class Sneeze(Scenario):
         exports = [self.front_sampler,
                    VertexFields(self.msh, outdir, "sneeze", fields, self.units.time), FibreFields(self, outdir)]
         if self.plots and self.cfg.sponge.dim == 2:
-            exports += [FlowSnapshots(self), FlowAnimation(self, outdir)]
+            sampler = FlowSampler(self)  # the flow at the P1 nodes, for the snapshots and the animation
+            exports += [FlowSnapshots(self, sampler), FlowAnimation(self, outdir, sampler)]
         return exports
 
     def columns(self):

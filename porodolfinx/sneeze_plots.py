@@ -63,16 +63,16 @@ def _phase_strip(ax, protocol, t_now: float | None = None) -> None:
 
 class FlowSnapshots(Export):
     """:func:`snapshot_plots` after the steps at the middle of the first ``[output] snapshots``
-    phases of the protocol (2D)."""
+    phases of the protocol (2D), from ``sampler`` (:class:`FlowSampler`)."""
 
-    def __init__(self, scenario):
-        self.scenario = scenario
+    def __init__(self, scenario, sampler):
+        self.scenario, self.sampler = scenario, sampler
         self.steps = _snapshot_steps(scenario.cfg)
         self.files: list[Path] = []
 
     def after_step(self, driver, step: int) -> None:
         if step in self.steps:
-            self.files += snapshot_plots(self.scenario, driver.outdir)
+            self.files += snapshot_plots(self.scenario, driver.outdir, self.sampler)
 
     def close(self) -> list[Path]:
         return self.files
@@ -185,23 +185,32 @@ def plot_kymograph(sampler, outdir: Path, cfg) -> list[Path]:
     return [path]
 
 
-def _gathered_flow(scenario):
-    """(positions, water velocities, body indicator of the label) at the P1 nodes, on rank 0
-    (None elsewhere; collective)."""
-    run = scenario
-    st = run.stepper
-    P1v = fem.VectorFunctionSpace(run.msh, ("Lagrange", 1))
-    P1 = fem.FunctionSpace(run.msh, ("Lagrange", 1))
-    u, body = fem.Function(P1v), fem.Function(P1)
-    state = Fields.of(st.w)
-    u.interpolate(fem.Expression(state.u_f, P1v.element.interpolation_points()))
-    body.interpolate(fem.Expression(run.tissue(st.model.label(state)), P1.element.interpolation_points()))
-    owned = P1.dofmap.index_map.size_local
-    xy = P1.tabulate_dof_coordinates()[:owned, :2]
-    parts = st.comm.gather((xy, u.x.array.reshape(-1, 2)[:owned], body.x.array[:owned]), root=0)
-    if st.comm.rank != 0:
-        return None
-    return tuple(np.concatenate([p[i] for p in parts]) for i in range(3))
+class FlowSampler:
+    """The water's velocity and the body indicator of the label at the P1 nodes, gathered on rank 0
+    (collective): the spaces and the compiled expressions made once for the run (made at every
+    output, as they were, the JIT's lookups took most of 77 ms an output on the main job)."""
+
+    def __init__(self, scenario):
+        st = scenario.stepper
+        self.comm = st.comm
+        P1v = fem.VectorFunctionSpace(scenario.msh, ("Lagrange", 1))
+        P1 = fem.FunctionSpace(scenario.msh, ("Lagrange", 1))
+        self.velocity, self.body = fem.Function(P1v), fem.Function(P1)
+        state = Fields.of(st.w)
+        self._velocity = fem.Expression(state.u_f, P1v.element.interpolation_points())
+        self._body = fem.Expression(scenario.tissue(st.model.label(state)), P1.element.interpolation_points())
+        self.owned = P1.dofmap.index_map.size_local
+        self.xy = P1.tabulate_dof_coordinates()[:self.owned, :2]
+
+    def __call__(self):
+        """(positions, water velocities, body indicator) at the P1 nodes on rank 0, None elsewhere."""
+        self.velocity.interpolate(self._velocity)
+        self.body.interpolate(self._body)
+        parts = self.comm.gather((self.xy, self.velocity.x.array.reshape(-1, 2)[:self.owned],
+                                  self.body.x.array[:self.owned]), root=0)
+        if self.comm.rank != 0:
+            return None
+        return tuple(np.concatenate([p[i] for p in parts]) for i in range(3))
 
 
 def _speed_um_s(scenario, values) -> np.ndarray:
@@ -218,103 +227,177 @@ def speed_colour_range(speeds, fastest: float | None = None, decades: float = 3)
     return top * 10.0 ** -decades, top
 
 
-def _flow_figure(scenario, flow, dpi: int, t_s: float, speed_range=None, streamlines: bool = True):
-    """The water speed and streamlines with the tissue's current outline (the body indicator's 1/2
-    contour) and the initial one at time ``t_s`` [s], the phase named above and the protocol's
-    timeline below with the time marked, as a matplotlib figure (rank 0). The speed's colours are
-    on a log scale over ``speed_range`` (um/s; by default :func:`speed_colour_range` of the frame);
-    the water's direction as streamlines, or (``streamlines`` False, the animation's frames) as
-    arrows of one length."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    import matplotlib.tri as mtri
-    from matplotlib.colors import LogNorm
-
-    run = scenario
+def _whole_section(scenario, flow):
+    """(positions, velocities, body indicator) of the whole section: the modelled half and its
+    mirror image (u_r -> -u_r) where the model is a half."""
     xy, values, body = flow
-    geo = run.cfg.sponge
-    if geo.half_only:  # the whole section: the modelled half and its mirror image (u_r -> -u_r)
+    geo = scenario.cfg.sponge
+    if geo.half_only:
         mirrored = xy[:, 0] > 1e-9 * geo.bath_width
         xy = np.vstack([xy, xy[mirrored] * [-1.0, 1.0]])
         values = np.vstack([values, values[mirrored] * [-1.0, 1.0]])
         body = np.concatenate([body, body[mirrored]])
-    speed = _speed_um_s(run, values)
-    tri = mtri.Triangulation(xy[:, 0], xy[:, 1])
-    fig, (ax, strip) = plt.subplots(2, 1, figsize=(7, 6.8), dpi=dpi, gridspec_kw=dict(height_ratios=[14, 1]))
-    low, high = speed_colour_range(speed) if speed_range is None else speed_range
-    shade = ax.tricontourf(tri, np.clip(speed, low, high), levels=np.geomspace(low, high, 31), cmap="viridis",
-                           norm=LogNorm(low, high))
-    ticks = list(10.0 ** np.arange(np.ceil(np.log10(low)), np.floor(np.log10(high)) + 1)) + [high]
-    bar = fig.colorbar(shade, ax=[ax, strip], label="water speed [um/s] (log scale)", ticks=ticks)
-    bar.ax.set_yticklabels([f"{v:.3g}" for v in ticks])
-    if streamlines:
-        gx, gy = np.meshgrid(np.linspace(xy[:, 0].min(), xy[:, 0].max(), 90),
-                             np.linspace(xy[:, 1].min(), xy[:, 1].max(), 75))
-    else:  # arrows on a coarse grid: streamlines took 85 % of an animation frame's drawing
-        gx, gy = np.meshgrid(np.linspace(xy[:, 0].min(), xy[:, 0].max(), 31),
-                             np.linspace(xy[:, 1].min(), xy[:, 1].max(), 26))
-    ux = np.ma.filled(mtri.LinearTriInterpolator(tri, values[:, 0])(gx, gy), 0.0)
-    uy = np.ma.filled(mtri.LinearTriInterpolator(tri, values[:, 1])(gx, gy), 0.0)
-    norm = np.hypot(ux, uy)
-    if norm.max() > 0 and streamlines:
-        ax.streamplot(gx, gy, ux, uy, color="w", density=1.2, linewidth=0.6, arrowsize=0.7)
-    elif norm.max() > 0:  # the direction only (the colours give the speed)
-        moving = norm > 0
-        ax.quiver(gx[moving], gy[moving], ux[moving] / norm[moving], uy[moving] / norm[moving], color="w",
-                  scale=45, width=0.002, headwidth=4)
-    w, a, h = 0.5 * geo.body_width, geo.atrium_half_width, geo.body_height
-    for side in (1, -1):
-        ax.plot([side * w, side * w, side * a, side * a], [0, h, h, geo.base_thickness], "r:", lw=0.8)
-    ax.plot([-a, a], [geo.base_thickness] * 2, "r:", lw=0.8)
-    ax.tricontour(tri, body, levels=[0.5], colors="r", linewidths=1.2)
-    ax.set_xlim(xy[:, 0].min(), xy[:, 0].max())
-    ax.set_ylim(xy[:, 1].min(), xy[:, 1].max())
-    ax.set_aspect("equal")
-    if geo.axisymmetric:
-        ax.axvline(0.0, color="0.7", lw=0.6, ls="--")
-        ax.set_xlabel("r [mm] (the (r, z) half mirrored about the axis, dashed)")
-        ax.set_ylabel("z [mm]")
-    else:
-        ax.set_xlabel("x [mm]" + (" (the modelled half mirrored)" if geo.mirror else ""))
-        ax.set_ylabel("y [mm]")
-    fig.suptitle(f"t = {t_s:.0f} s: {run.protocol.phase(t_s)}", fontsize=13,
-                 color=PHASE_COLOURS[run.protocol.phase_name(t_s)])
-    ax.set_title("tissue outline red (dotted: at rest); white: the water's " + ("streamlines" if streamlines
-                 else "direction"), fontsize=8)
-    _phase_strip(strip, run.cfg.protocol, t_s)
-    return fig
+    return xy, values, body
 
 
-def snapshot_plots(scenario, outdir: Path) -> list[Path]:
-    """The current water speed and direction with the tissue's outline (2D; collective)."""
-    import matplotlib.pyplot as plt
+class FlowPicture:
+    """The water speed and direction with the tissue's current outline (the body indicator's 1/2
+    contour) and the initial one at time ``t_s`` [s], the phase named above and the protocol's
+    timeline below with the time marked, as a matplotlib figure (rank 0). The speed's colours are
+    on a log scale over ``speed_range`` (um/s; by default :func:`speed_colour_range` of the
+    flow); the water's direction as streamlines, or (``streamlines`` False, the animation's
+    frames) as arrows of one length.
 
-    flow = _gathered_flow(scenario)
+    The figure's fixed parts (axes, colour bar, the outline at rest, the timeline) are built once;
+    :meth:`frame` draws another flow's layers (colours, arrows, outline, title, time mark) over
+    them without redrawing the rest (building and drawing the whole figure took 0.36 s a frame of
+    the main job's animation, most of it the axes and the colour bar)."""
+
+    def __init__(self, scenario, flow, dpi: int, t_s: float, speed_range=None, streamlines: bool = True):
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        import matplotlib.tri as mtri
+
+        self.scenario, self.streamlines = scenario, streamlines
+        xy, values, body = _whole_section(scenario, flow)
+        geo = scenario.cfg.sponge
+        self.tri = mtri.Triangulation(xy[:, 0], xy[:, 1])
+        speed = _speed_um_s(scenario, values)
+        low, high = speed_colour_range(speed) if speed_range is None else speed_range
+        self.levels = np.geomspace(low, high, 31)
+        self.fig, (ax, strip) = plt.subplots(2, 1, figsize=(7, 6.8), dpi=dpi, gridspec_kw=dict(height_ratios=[14, 1]))
+        self.ax, self.strip = ax, strip
+        self.layers = self._draw_layers(values, body, speed)
+        ticks = list(10.0 ** np.arange(np.ceil(np.log10(low)), np.floor(np.log10(high)) + 1)) + [high]
+        bar = self.fig.colorbar(self.layers[0], ax=[ax, strip], label="water speed [um/s] (log scale)", ticks=ticks)
+        bar.ax.set_yticklabels([f"{v:.3g}" for v in ticks])
+        w, a, h = 0.5 * geo.body_width, geo.atrium_half_width, geo.body_height
+        for side in (1, -1):
+            ax.plot([side * w, side * w, side * a, side * a], [0, h, h, geo.base_thickness], "r:", lw=0.8)
+        ax.plot([-a, a], [geo.base_thickness] * 2, "r:", lw=0.8)
+        ax.set_xlim(xy[:, 0].min(), xy[:, 0].max())
+        ax.set_ylim(xy[:, 1].min(), xy[:, 1].max())
+        ax.set_aspect("equal")
+        if geo.axisymmetric:
+            ax.axvline(0.0, color="0.7", lw=0.6, ls="--")
+            ax.set_xlabel("r [mm] (the (r, z) half mirrored about the axis, dashed)")
+            ax.set_ylabel("z [mm]")
+        else:
+            ax.set_xlabel("x [mm]" + (" (the modelled half mirrored)" if geo.mirror else ""))
+            ax.set_ylabel("y [mm]")
+        self.title = self.fig.suptitle("", fontsize=13)
+        ax.set_title("tissue outline red (dotted: at rest); white: the water's " + ("streamlines" if streamlines
+                     else "direction"), fontsize=8)
+        _phase_strip(strip, scenario.cfg.protocol)
+        self.marker = strip.axvline(t_s, color="k", lw=2)
+        self._name(t_s)
+        self._background = None
+
+    def _name(self, t_s: float) -> None:
+        protocol = self.scenario.protocol
+        self.title.set_text(f"t = {t_s:.0f} s: {protocol.phase(t_s)}")
+        self.title.set_color(PHASE_COLOURS[protocol.phase_name(t_s)])
+        self.marker.set_xdata([t_s, t_s])
+
+    def _draw_layers(self, values, body, speed) -> list:
+        """The flow's own artists on the axes: the speed's colours (first: the colour bar's), the
+        water's direction, the tissue's outline."""
+        import matplotlib.tri as mtri
+        from matplotlib.colors import LogNorm
+
+        ax, tri, levels = self.ax, self.tri, self.levels
+        low, high = levels[0], levels[-1]
+        shade = ax.tricontourf(tri, np.clip(speed, low, high), levels=levels, cmap="viridis", norm=LogNorm(low, high))
+        layers = [shade]
+        x, y = tri.x, tri.y
+        if self.streamlines:
+            gx, gy = np.meshgrid(np.linspace(x.min(), x.max(), 90), np.linspace(y.min(), y.max(), 75))
+        else:  # arrows on a coarse grid: streamlines took 85 % of an animation frame's drawing
+            gx, gy = np.meshgrid(np.linspace(x.min(), x.max(), 31), np.linspace(y.min(), y.max(), 26))
+        ux = np.ma.filled(mtri.LinearTriInterpolator(tri, values[:, 0])(gx, gy), 0.0)
+        uy = np.ma.filled(mtri.LinearTriInterpolator(tri, values[:, 1])(gx, gy), 0.0)
+        norm = np.hypot(ux, uy)
+        if norm.max() > 0 and self.streamlines:
+            ax.streamplot(gx, gy, ux, uy, color="w", density=1.2, linewidth=0.6, arrowsize=0.7)
+        elif norm.max() > 0:  # the direction only (the colours give the speed)
+            moving = norm > 0
+            layers.append(ax.quiver(gx[moving], gy[moving], ux[moving] / norm[moving], uy[moving] / norm[moving],
+                                    color="w", scale=45, width=0.002, headwidth=4))
+        # over the outline at rest (zorder 2), whichever was drawn first
+        layers.append(ax.tricontour(tri, body, levels=[0.5], colors="r", linewidths=1.2, zorder=2.1))
+        return layers
+
+    @staticmethod
+    def _artists(layer) -> list:
+        return list(getattr(layer, "collections", [layer]))  # a contour set (matplotlib 3.6) is its collections
+
+    def frame(self, flow, t_s: float) -> np.ndarray:
+        """The picture of another flow on the same positions at ``t_s`` [s], as RGB pixels: the
+        fixed parts drawn once (the first call), then only this flow's layers over them, with the
+        fixed lines and the frame on top as in the whole figure."""
+        if self.streamlines:
+            raise ValueError("FlowPicture.frame redraws arrows only (streamlines=False)")
+        canvas, ax = self.fig.canvas, self.ax
+        overlays = list(ax.lines) + list(ax.spines.values()) + list(self.strip.texts)
+        dynamic = [self.title, self.marker]
+        if self._background is None:
+            for artist in [a for layer in self.layers for a in self._artists(layer)] + overlays + dynamic:
+                artist.set_visible(False)
+            canvas.draw()
+            self._background = canvas.copy_from_bbox(self.fig.bbox)
+            for artist in overlays + dynamic:
+                artist.set_visible(True)
+        for layer in self.layers:
+            for artist in self._artists(layer):
+                artist.remove()
+        _, values, body = _whole_section(self.scenario, flow)
+        self.layers = self._draw_layers(values, body, _speed_um_s(self.scenario, values))
+        self._name(t_s)
+        canvas.restore_region(self._background)
+        on_axes = [a for layer in self.layers for a in self._artists(layer)] + list(ax.lines)
+        for artist in sorted(on_axes, key=lambda a: a.get_zorder()) + list(ax.spines.values()):
+            ax.draw_artist(artist)
+        for artist in sorted([self.marker] + list(self.strip.texts), key=lambda a: a.get_zorder()):
+            self.strip.draw_artist(artist)  # the phases' names over the time mark, as in the whole figure
+        self.fig.draw_artist(self.title)
+        return np.asarray(canvas.buffer_rgba())[..., :3].copy()
+
+    def close(self) -> None:
+        import matplotlib.pyplot as plt
+
+        plt.close(self.fig)
+
+
+def snapshot_plots(scenario, outdir: Path, sampler) -> list[Path]:
+    """The current water speed and direction with the tissue's outline (2D; collective), from
+    ``sampler`` (:class:`FlowSampler`)."""
+    flow = sampler()
     if flow is None:
         return []
     t_s = scenario.stepper.t * scenario.units.time
-    fig = _flow_figure(scenario, flow, dpi=110, t_s=t_s)
+    picture = FlowPicture(scenario, flow, dpi=110, t_s=t_s)
     path = outdir / f"flow_t{t_s:07.1f}s.png"
     with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png")
-    plt.close(fig)
+        picture.fig.savefig(tmp, format="png")
+    picture.close()
     return [path]
 
 
 class FlowAnimation(Export):
     """``sneeze_flow.gif``: the water flow and the tissue's outline at every output of the run
-    (2D). The flows are kept on rank 0 and drawn at the end, by all ranks, on one log colour scale
-    for the whole run (``SPEED_DECADES`` below its fastest speed), so that the jet and the resting
-    flow compare across frames; a restarted run animates its own outputs."""
+    (2D), from ``sampler`` (:class:`FlowSampler`). The flows are kept on rank 0 and drawn at the
+    end, by all ranks, on one log colour scale for the whole run (``SPEED_DECADES`` below its
+    fastest speed), so that the jet and the resting flow compare across frames; a restarted run
+    animates its own outputs."""
 
     FRAME_DPI = 72
     FRAME_MS = 120
     SPEED_DECADES = 3
 
-    def __init__(self, scenario, outdir: Path):
-        self.scenario, self.path = scenario, Path(outdir) / "sneeze_flow.gif"
+    def __init__(self, scenario, outdir: Path, sampler):
+        self.scenario, self.sampler, self.path = scenario, sampler, Path(outdir) / "sneeze_flow.gif"
         self.flows = []
 
     def start(self, driver, resumed: bool) -> None:
@@ -322,7 +405,7 @@ class FlowAnimation(Export):
             self.at_output(driver)
 
     def at_output(self, driver) -> None:
-        flow = _gathered_flow(self.scenario)
+        flow = self.sampler()
         if flow is not None:
             self.flows.append((self.scenario.stepper.t * self.scenario.units.time, flow))
 
@@ -337,7 +420,7 @@ class FlowAnimation(Export):
                              if root else None, root=0)
         speed_range = speed_colour_range(None, fastest, self.SPEED_DECADES)
         dealt = comm.scatter([self.flows[rank::comm.size] for rank in range(comm.size)] if root else None, root=0)
-        drawn = comm.gather([self._frame(t_s, flow, speed_range) for t_s, flow in dealt], root=0)
+        drawn = comm.gather(self._frames(dealt, speed_range), root=0)
         if not root:
             return []
         frames = [None] * len(self.flows)
@@ -347,13 +430,16 @@ class FlowAnimation(Export):
             frames[0].save(tmp, format="GIF", save_all=True, append_images=frames[1:], duration=self.FRAME_MS, loop=0)
         return [self.path]
 
-    def _frame(self, t_s: float, flow, speed_range):
-        """One frame as a palette image."""
-        import matplotlib.pyplot as plt
+    def _frames(self, dealt, speed_range) -> list:
+        """This rank's frames as palette images, on one picture."""
         from PIL import Image
 
-        fig = _flow_figure(self.scenario, flow, dpi=self.FRAME_DPI, t_s=t_s, speed_range=speed_range, streamlines=False)
-        fig.canvas.draw()
-        rgb = np.asarray(fig.canvas.buffer_rgba())[..., :3]
-        plt.close(fig)
-        return Image.fromarray(rgb).convert("P", palette=Image.ADAPTIVE)
+        if not dealt:
+            return []
+        picture = FlowPicture(self.scenario, dealt[0][1], dpi=self.FRAME_DPI, t_s=dealt[0][0],
+                              speed_range=speed_range, streamlines=False)
+        try:
+            return [Image.fromarray(picture.frame(flow, t_s)).convert("P", palette=Image.ADAPTIVE)
+                    for t_s, flow in dealt]
+        finally:
+            picture.close()
