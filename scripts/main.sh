@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The main job: the default 2D sponge sneeze on 2 MPI ranks (about 3 minutes on 2 cores),
+# The main job: the default 2D sponge sneeze on 2 MPI ranks (about 2.5 minutes on 2 cores),
 # written to output/sneeze/. Sets up on first use. Extra arguments go to
 # `porodolfinx sneeze`, e.g. `bash scripts/main.sh my.toml --output DIR` or `--dim 3`.
 set -euo pipefail
