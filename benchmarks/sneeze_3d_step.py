@@ -48,7 +48,8 @@ VARIANTS = {
                                                    AMG + "P_max": "4"}, {}),
     "kept_jacobian": ({}, {"reuse_jacobian": True}),
     "kept_jacobian_one_sweep": ({AMG + "grid_sweeps_all": "1"}, {"reuse_jacobian": True}),
-    "mumps": ({}, {"linear_solver": "mumps"}),  # the direct solve, with its own defaults (a kept Jacobian)
+    "mumps": ({}, {"linear_solver": "mumps"}),  # the direct solve, a Jacobian at every iteration (the preset's)
+    "mumps_kept_jacobian": ({}, {"linear_solver": "mumps", "reuse_jacobian": True}),  # as the 2D main job
 }
 
 
