@@ -188,7 +188,8 @@ def plot_kymograph(sampler, outdir: Path, cfg) -> list[Path]:
 class FlowSampler:
     """The water's velocity and the body indicator of the label at the P1 nodes, gathered on rank 0
     (collective): the spaces and the compiled expressions made once for the run (made at every
-    output, as they were, the JIT's lookups took most of 77 ms an output on the main job)."""
+    output, as they were, they took 8.6 s of the main job's 111 outputs, most of it the JIT's
+    lookups: benchmarks/results/main_job_profile.md)."""
 
     def __init__(self, scenario):
         st = scenario.stepper
@@ -250,8 +251,9 @@ class FlowPicture:
 
     The figure's fixed parts (axes, colour bar, the outline at rest, the timeline) are built once;
     :meth:`frame` draws another flow's layers (colours, arrows, outline, title, time mark) over
-    them without redrawing the rest (building and drawing the whole figure took 0.36 s a frame of
-    the main job's animation, most of it the axes and the colour bar)."""
+    them without redrawing the rest (built and drawn whole, a rank's 56 frames of the main job's
+    animation took 21.0 s, most of it the axes and the colour bar; now 6.6 s:
+    benchmarks/results/main_job_profile.md)."""
 
     def __init__(self, scenario, flow, dpi: int, t_s: float, speed_range=None, streamlines: bool = True):
         import matplotlib
