@@ -14,7 +14,7 @@ configuration runs in its own ``mpirun`` process (peak RSS is that run's own):
     /usr/bin/python3 benchmarks/cube_step.py [--level 15] [--steps 3] [--ranks 2] [--configs ...]
 
 ``--configs`` runs only the named configurations; a run replaces the record of its
-configuration and level in the JSON and keeps the others (``--level 22 --configs
+configuration, level and number of steps in the JSON and keeps the others (``--level 22 --configs
 kept_jacobian``: the 1,105,667-unknown step).
 
 writes benchmarks/results/cube_step.json and .md: seconds per step (assembly, linear
@@ -58,29 +58,57 @@ def ns_per_nonzero(record: dict) -> float | None:
     return 1e9 * record["linear_s_per_step"] * record["steps"] * record["ranks"] / (iterations * nonzeros)
 
 
+def after_first(record: dict) -> dict | None:
+    """The mean ``wall``, ``assembly`` (matrices and residuals) and ``linear`` seconds of the steps
+    after the first (each step its slowest rank's), or None for a record of one step or without
+    per-step times: what a step costs in a long run, once the first Jacobian and preconditioner
+    set-up are done."""
+    steps = record.get("step_seconds", [])[1:]
+    if not steps:
+        return None
+    mean = {key: sum(step[key] for step in steps) / len(steps) for key in ("wall", "assembly", "residual", "linear")}
+    return dict(wall=mean["wall"], assembly=mean["assembly"] + mean["residual"], linear=mean["linear"],
+                slowest=max(step["wall"] for step in steps), fastest=min(step["wall"] for step in steps))
+
+
+def assembly_text(record: dict) -> str:
+    """Seconds per step of assembly: matrices and residuals, or the matrices alone (marked) in
+    records made before the residuals were timed."""
+    if "residual_s_per_step" in record:
+        return f"{record['assembly_s_per_step'] + record['residual_s_per_step']:.1f}"
+    return f"{record['assembly_s_per_step']:.1f}*"
+
+
 def render(records: list[dict], machine: str, command: str) -> str:
     lines = [f"Machine: {machine}. Command: `{command}`.", "",
              "| preconditioner | level | unknowns | ranks | steps | Newton | Krylov per Newton (mean, max) | "
-             "Jacobians | preconditioner set-ups | s per step | assembly s per step | linear s per step | peak RSS MB (sum) | "
+             "Jacobians | preconditioner set-ups | s per step | assembly s per step | linear s per step | "
+             "after the first step: s per step (assembly, linear; range) | peak RSS MB (sum) | "
              "KB per unknown | ns per nonzero per Krylov iteration (core) | failure |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in records:
         if "unknowns" not in r:
-            lines.append(f"| {r['label']} | {r['level']} | | {r['ranks']} | {r['steps']} | | | | | | | | | | | "
+            lines.append(f"| {r['label']} | {r['level']} | | {r['ranks']} | {r['steps']} | | | | | | | | | | | | "
                          f"{r.get('failure', '')} |")
             continue
+        later = after_first(r)
+        later_text = (f"{later['wall']:.1f} ({later['assembly']:.1f}, {later['linear']:.1f}; steps "
+                      f"{later['fastest']:.1f}-{later['slowest']:.1f})" if later else "")
         kb = 1024.0 * r["peak_rss_mb"] / r["unknowns"]
         ns = ns_per_nonzero(r)
         lines.append(f"| {r['label']} | {r['level']} | {r['unknowns']} | {r['ranks']} | {r['steps']} | {r['newton_steps']} | "
                      f"{r['krylov_its_mean']:.1f}, {r['krylov_its_max']} | {r.get('jacobian_updates', '')} | "
                      f"{r.get('preconditioner_updates', '')} | "
-                     f"{r['solve_s_per_step']:.1f} | {r['assembly_s_per_step']:.1f} | {r['linear_s_per_step']:.1f} | "
-                     f"{r['peak_rss_mb']:.0f} | {kb:.1f} | {'%.1f' % ns if ns else ''} | {r.get('failure', '')} |")
+                     f"{r['solve_s_per_step']:.1f} | {assembly_text(r)} | {r['linear_s_per_step']:.1f} | "
+                     f"{later_text} | {r['peak_rss_mb']:.0f} | {kb:.1f} | {'%.1f' % ns if ns else ''} | {r.get('failure', '')} |")
     lines += ["", f"Targets (level 15): at most {TARGET_SECONDS_PER_STEP:g} s per step with assembly at most "
               f"{TARGET_ASSEMBLY_SHARE:.0%} of it; at most {TARGET_KB_PER_UNKNOWN:g} KB per unknown (peak RSS summed over "
               f"ranks). Anchor: about {ANCHOR_NS_PER_NONZERO:g} ns per nonzero per iteration (deal.II/ASPECT, "
               "matrix-based Q2-Q1 Stokes with AMG, Clevenger & Heister 2019); ns here: the linear solves' seconds "
-              "times ranks over (Krylov iterations times the Jacobian's nonzeros), set-ups included."]
+              "times ranks over (Krylov iterations times the Jacobian's nonzeros), set-ups included. Per step: the run's "
+              "steps' mean; after the first step: the mean of the later steps, each its slowest rank's (the first carries "
+              "the first Jacobian and preconditioner set-up, which a long run amortises). Assembly: matrices and residuals; "
+              "marked *: the matrices alone (records made before the residuals were timed)."]
     return "\n".join(lines) + "\n"
 
 
@@ -104,8 +132,9 @@ def main():
         spec = dict(BASE, dim=3, level=args.level, solver="block", ranks=args.ranks, steps=args.steps, sweep="h",
                     **CONFIGS[label])
         record = dict(launch(spec, args.timeout), label=label)
-        records = [r for r in records if (r.get("label"), r.get("level")) != (label, args.level)] + [record]
-        records.sort(key=lambda r: (r["level"], list(CONFIGS).index(r["label"])))
+        records = [r for r in records if (r.get("label"), r.get("level"), r.get("steps"))
+                   != (label, args.level, args.steps)] + [record]
+        records.sort(key=lambda r: (r["level"], list(CONFIGS).index(r["label"]), r["steps"]))
         print(f"{label}: {record.get('failure') or '%.1f s per step' % record['solve_s_per_step']}", flush=True)
         write_text(args.output, json.dumps(records, indent=1) + "\n")
     machine = f"{platform.node()} ({platform.machine()}, {os.cpu_count()} cores)"

@@ -60,7 +60,7 @@ MUSCLE = {"kind": "patch", "S0": 0.3, "W": 0.25, "T": 1.0}
 # meets the layer and flows round the inclusion
 CONTRAST_LAYER = dict(x=0.78, half_width=0.06)  # walled box: |X_0 - x| < half_width
 CONTRAST_BALL = dict(centre=0.28, radius=0.12)  # at (centre, 0.75, 0.75): |X - c| < radius
-CONTRAST_EDGE = 0.01  # the width of the regions' tanh edges (fixed: refinement resolves it)
+CONTRAST_EDGE = 0.01  # the width of the regions' tanh edges unless the spec sets ``edge_width``
 
 
 def case_config(spec: dict, fem: dict | None = None):
@@ -91,7 +91,8 @@ def case_config(spec: dict, fem: dict | None = None):
 
 def contrast_material(spec: dict, cfg):
     """The uniform material with the friction ``spec['friction_contrast']`` times higher in the
-    layer and the ball (:data:`CONTRAST_LAYER`, :data:`CONTRAST_BALL`), with tanh edges."""
+    layer and the ball (:data:`CONTRAST_LAYER`, :data:`CONTRAST_BALL`), with tanh edges
+    ``spec["edge_width"]`` wide (default :data:`CONTRAST_EDGE`)."""
     import ufl
 
     from porodolfinx.materials import UniformMaterial
@@ -102,8 +103,10 @@ def contrast_material(spec: dict, cfg):
     centre = [CONTRAST_BALL["centre"] + shift] + [0.75] * (dim - 1)
     radius = CONTRAST_BALL["radius"]
 
+    edge = spec.get("edge_width", CONTRAST_EDGE)
+
     def inside(signed):  # 1 where the signed distance ``signed`` > 0, 0 where < 0
-        return 0.5 * (1 + ufl.tanh(signed / CONTRAST_EDGE))
+        return 0.5 * (1 + ufl.tanh(signed / edge))
 
     def field(X):
         layer = inside(CONTRAST_LAYER["half_width"] - abs(X[0] - CONTRAST_LAYER["x"] - shift))
@@ -147,10 +150,18 @@ def run_case(spec: dict) -> dict:
                   setup_s=comm.allreduce(setup, op=MPI.MAX), solve_s_per_step=comm.allreduce(wall, op=MPI.MAX) / steps,
                   linear_s_per_step=comm.allreduce(stepper.seconds["linear"], op=MPI.MAX) / steps,
                   assembly_s_per_step=comm.allreduce(stepper.seconds["assembly"], op=MPI.MAX) / steps,
+                  residual_s_per_step=comm.allreduce(stepper.seconds["residual"], op=MPI.MAX) / steps,
                   peak_rss_mb=comm.allreduce(rss, op=MPI.SUM), peak_rss_mb_per_rank=comm.allreduce(rss, op=MPI.MAX),
                   jacobian_nonzeros=int(stepper.A.getInfo(PETSc.Mat.InfoType.GLOBAL_SUM)["nz_used"]),
+                  step_seconds=slowest_rank_steps(result.step_seconds, comm),
                   blas=loaded_blas(), failure=failure)
     return record if comm.rank == 0 else None
+
+
+def slowest_rank_steps(step_seconds: list[dict], comm) -> list[dict]:
+    """Each step's ``wall``, ``assembly`` and ``linear`` seconds, each the slowest rank's."""
+    every = comm.allgather(step_seconds)
+    return [{key: max(rank[n][key] for rank in every) for key in step_seconds[n]} for n in range(len(step_seconds))]
 
 
 def launch(spec: dict, timeout: float, environment: dict | None = None) -> dict:

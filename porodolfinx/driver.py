@@ -46,7 +46,10 @@ class RunResult:
     (else ``message`` says why it stopped), the steps taken in all, the files written (rank 0's
     list), the stepper and exports (for what a caller evaluates afterwards), the Newton
     iterations of every step this run took (``newton_per_step``; an adaptive step counts its full
-    and two half steps) and timings: ``seconds`` of set-up (mesh, forms), steps and outputs."""
+    and two half steps) and timings: ``seconds`` of set-up (mesh, forms), steps and outputs, and
+    ``step_seconds``, one dict per step taken (``wall``, and of it ``assembly`` of matrices,
+    ``residual`` assembly and ``linear`` solves, on this rank), so that a step's cost after the first (the first Jacobian and preconditioner set-up
+    amortised over a long run) is read apart."""
 
     series: dict
     completed: bool
@@ -59,6 +62,7 @@ class RunResult:
     seconds: dict
     newton_iterations: int
     newton_per_step: list
+    step_seconds: list
 
 
 def prepare_output(outdir: Path, comm: MPI.Comm, config_text: str) -> None:
@@ -99,6 +103,7 @@ class Driver:
         self.counters = dict(newton_total=0, dt=0.0, rejected=0)
         self.seconds = dict(setup=0.0, steps=0.0, outputs=0.0)
         self.newton_per_step: list[int] = []
+        self.step_seconds: list[dict] = []
 
     # -- set-up ------------------------------------------------------------------------
     def _say(self, text: str) -> None:
@@ -252,11 +257,18 @@ class Driver:
         return RunResult(series=series, completed=completed, message=message, steps=self.stepper.step_index,
                          wall_time=wall, files=files, stepper=self.stepper, exports=self.exports,
                          seconds=dict(self.seconds), newton_iterations=self.counters["newton_total"],
-                         newton_per_step=self.newton_per_step)
+                         newton_per_step=self.newton_per_step, step_seconds=self.step_seconds)
 
     def _progress(self, line, text: str) -> None:
         note = self.scenario.progress_note(self.stepper.t)
         line.update(self.stepper.t * self.schedule.time_unit, text + (f", {note}" if note else ""))
+
+    def _step_timed(self, start: float, before: dict) -> None:
+        """Count a step that began at ``start`` with the stepper's timers at ``before``."""
+        wall = time.perf_counter() - start
+        self.seconds["steps"] += wall
+        self.step_seconds.append(dict(wall=wall, **{key: self.stepper.seconds[key] - before[key]
+                                                    for key in ("assembly", "residual", "linear")}))
 
     def _fixed_steps(self, line) -> tuple[bool, str, bool]:
         st, schedule = self.stepper, self.schedule
@@ -265,7 +277,7 @@ class Driver:
         ends = self.integrals.ends or self.integrals.end_rates(st)
         taken = 0
         for n in range(st.step_index + 1, steps + 1):
-            start = time.perf_counter()
+            start, before = time.perf_counter(), dict(st.seconds)
             try:
                 step = fixed_advance(st, self.integrals.increments, ends, st.cfg.time.substep_levels,
                                      notify=lambda err, count: self._say(
@@ -276,7 +288,7 @@ class Driver:
                 return False, "", True
             except SolverError as err:
                 return False, self._stopped_early(f"stopped at t = {fmt(st.t)} (step {n}): {err}"), False
-            self.seconds["steps"] += time.perf_counter() - start
+            self._step_timed(start, before)
             report, dt = step.report, float(st.dt.value)
             taken += 1
             self.counters["newton_total"] += report.iterations
@@ -311,7 +323,7 @@ class Driver:
                 continue  # reached before the restart
             while st.t < target - tol:
                 limit = target - st.t
-                start = time.perf_counter()
+                start, before = time.perf_counter(), dict(st.seconds)
                 try:
                     step = adaptive_advance(st, self.counters["dt"], limit, self.integrals.increments, ends)
                 except StepInterrupted:
@@ -319,7 +331,7 @@ class Driver:
                     return False, "", True
                 except SolverError as err:
                     return False, self._stopped_early(f"stopped at t = {fmt(st.t)}: {err}"), False
-                self.seconds["steps"] += time.perf_counter() - start
+                self._step_timed(start, before)
                 if step.dt >= limit * (1 - 1e-12):
                     st.t = target  # land exactly on the output time; keep the proposed dt
                 else:

@@ -61,7 +61,19 @@ preconditioning matrix P assembled from its own forms:
   Laplacian (tests/test_preconditioner.py).
   (Weighting the P1 Laplacian by 1 / each cell's mean friction did worse than pointwise: 2D,
   16 cells, exact velocity solves, C = 1e6: 44.1 against 31.9.) The velocity split's AMG is
-  not robust yet: with it, the same 3D box took 300 (the limit) and 2D 46.8 against 20.4 exact;
+  not robust yet: with it, the same 3D box took 300 (the limit) and 2D 46.8 against 20.4 exact.
+  What it is not robust to is friction that varies inside a cell: the box's edges (0.01 wide)
+  are far below the cell size, and where they cut a cell the water's friction mass
+  int K u_f . v_f is ill-conditioned (3D, 4 cells, C = 1e6: Jacobi-scaled condition number
+  2.4e4; in the relative-velocity variables the rest of the velocity block is the contrast-1
+  one to round-off, so the friction transform cannot help; hypre's Euclid and Schwarz smoothers
+  on the finest level did not either). With the edges one cell wide (``--edges cells``) 2D
+  takes at most 18.1 Krylov iterations per Newton iteration on 16-64 cells at any contrast, 3D
+  walled 19.4 at C = 1 and 23.1 at C = 1e3 on 8 cells but 45.0 at C = 1e6. The sponge's valves
+  are such jumps in 3D (the dermis and its transitions 0.1 mm, the 3D default's cells 0.15 mm
+  there, the 2D default's 0.075): in the coarse 3D sneeze's first cycle the closed-ostia steps
+  took 39.8 Krylov iterations per Newton iteration against 21.6 open, 17.5 against 12.5 with LU
+  on the velocity split;
 * compressible matrix: the projected pressure p is algebraic (a mass block), split after
   the labels and before the velocities. The velocity block does not carry the
   pore-pressure stiffness (dt^2 beta / h^2 relative to the inertia), so the counts of
@@ -155,7 +167,12 @@ def block_options(newton_atol: float, dim: int, rtol: float = 1e-8) -> dict[str,
     # iterations; on the periodic box (benchmarks/results/preconditioner_dt.md) 2D midpoint 109
     # instead of 176 at dt = 1e4, 2D BDF2 88 at 1e3 (one sweep: no convergence), but 3D BDF2
     # 59 and 146 instead of 43 and 119 at 1e2 and 1e3
-    options.update({"fieldsplit_labels_ksp_type": "gmres", "fieldsplit_labels_ksp_rtol": "1e-2",
+    # 3D BDF2 at dt = 1e4 (benchmarks/results/preconditioner_contrast.md, walled box with friction
+    # contrast, edges one cell wide): to 1e-2, single outer solves took 130-168 iterations where the
+    # others took 15-40 (8 cells, C = 100: 54.9 per Newton iteration); to 1e-5 21.5, as with LU
+    # (21.4). The coarse 3D sneeze's first cycle: 1815 Krylov iterations against 1823, 80.1 s
+    # against 92.2 (the same within this VM's spread)
+    options.update({"fieldsplit_labels_ksp_type": "gmres", "fieldsplit_labels_ksp_rtol": "1e-5",
                     "fieldsplit_labels_ksp_max_it": "100"})
     if dim <= 2:
         # an exact label solve (MUMPS): at steps of many cells' travel (CFL ~ 1/h) GMRES with
@@ -163,6 +180,11 @@ def block_options(newton_atol: float, dim: int, rtol: float = 1e-8) -> dict[str,
         # iterations per Newton iteration; the 2D sponge's closed-ostia step did not converge)
         options.update({"fieldsplit_labels_ksp_type": "preonly", "fieldsplit_labels_pc_type": "lu",
                         "fieldsplit_labels_pc_factor_mat_solver_type": "mumps"})
+    else:
+        # the GMRES above at its 100 iterations has done what it can for the outer FGMRES
+        # (converged_maxits): it does not fail the Newton step as a split that cannot reach its
+        # tolerance would (``..._fieldsplit_labels_ksp_converged_maxits false`` restores that)
+        options["fieldsplit_labels_ksp_converged_maxits"] = "true"
     options["fieldsplit_velocity_ksp_type"] = "preonly"
     # delta u_s from the transported-label variable y: a mass solve (module docstring)
     options.update({"fieldsplit_velocity_mass_ksp_type": "cg", "fieldsplit_velocity_mass_pc_type": "jacobi",

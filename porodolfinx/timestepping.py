@@ -143,7 +143,8 @@ class TimeStepper:
             self.block.create_matrices(pattern)
         del pattern
         release_freed_memory()
-        self.seconds = {"assembly": 0.0, "linear": 0.0}  # wall time in Jacobian assembly and linear solves
+        # wall time in matrix assembly (the Jacobian, the preconditioner's), residual assembly, linear solves
+        self.seconds = {"assembly": 0.0, "residual": 0.0, "linear": 0.0}
         self.linear = LinearSolver(cfg, self.comm, msh.geometry.dim, self.A, self.block, self._assemble_matrix,
                                    self.seconds)
         self.newton = NewtonSolver(cfg.solver, self)
@@ -546,12 +547,15 @@ class TimeStepper:
         return self.dx_vec.norm(), self.w.vector.norm()
 
     def assemble_residual(self) -> float:
+        start = time.perf_counter()
         with self.b.localForm() as local:
             local.set(0.0)
         dolfinx_mpc.assemble_vector(self.F, self.mpc, b=self.b)
         self.b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
         fem.petsc.set_bc(self.b, self.bcs, self.w.vector, -1.0)
-        return self.b.norm()
+        norm = self.b.norm()
+        self.seconds["residual"] += time.perf_counter() - start
+        return norm
 
 
 def substep_sizes(dt: float, level: int) -> list[float]:

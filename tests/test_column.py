@@ -119,6 +119,14 @@ def test_plate_moves_rigidly_and_carries_the_force(comm):
     ref = mandel_reference(cfg)
     settlement = result.series["settlement"][-1]
     assert abs(settlement - ref.plate_settlement(result.series["t"][-1])) < 0.02 * ref.plate_settlement(1e9)
+    # the per-step timings (benchmarks/cube_step.py reads the steps after the first): one per step,
+    # adding up to the steps' time, assembly, residuals and linear solves within each step's wall time
+    # (bug: a step loop that does not count its steps, or the timers read at the step's end: zero shares)
+    walls = [step["wall"] for step in result.step_seconds]
+    assert len(walls) == result.steps
+    assert abs(sum(walls) - result.seconds["steps"]) <= 1e-9 * result.seconds["steps"]
+    assert all(0 < step["assembly"] + step["residual"] + step["linear"] <= step["wall"] for step in result.step_seconds)
+    assert all(step["residual"] > 0 for step in result.step_seconds)
 
 
 # -- the references, against limits they must reach on their own -----------------------------

@@ -422,6 +422,28 @@ def test_failed_inner_solve_is_reported(inner, expected):
         assert np.array_equal(stepper.w.x.array, before)
 
 
+@pytest.mark.fast
+def test_3d_label_split_at_its_iteration_limit_does_not_stop_newton():
+    """In 3D the label split is GMRES to 1e-5 with at most 100 iterations (2D: LU); an iteration
+    limit it meets leaves the outer FGMRES an inexact label solve, not a failed Newton step. Held
+    to 2 iterations here, the 3D box's two steps still converge to the same state as with the
+    default split (to the Newton tolerance's reach).
+
+    Bug this catches: the 3D defaults without ``fieldsplit_labels_ksp_converged_maxits`` (the
+    split's DIVERGED_MAX_IT raised as a failed inner solve: "linear solve failed")."""
+    runs = []
+    for limit in (None, 2):
+        keys = {} if limit is None else {"porodolfinx_newton_fieldsplit_labels_ksp_max_it": limit}
+        with petsc_options(keys):
+            stepper = interval_stepper(box_config("doubly_incompressible", 3, 3, "block"), COMM)
+            for _ in range(2):
+                stepper.step()
+        runs.append(stepper.w.x.array.copy())
+    scale = COMM.allreduce(float(np.abs(runs[0]).max()), op=MPI.MAX)
+    difference = COMM.allreduce(float(np.abs(runs[1] - runs[0]).max()), op=MPI.MAX)
+    assert difference <= 1e-6 * scale
+
+
 def test_sneeze_with_block_solver_matches_mumps(tmp_path_factory):
     """The coarse 2D sneeze (open top, no-slip walls, blended material, the ostia's valves and the
     ring, the water's viscosity; at k = 1e-10 m^2, without the pump and the osculum's plug, as the
