@@ -159,7 +159,8 @@ def run_case(spec: dict) -> dict:
 
 
 def slowest_rank_steps(step_seconds: list[dict], comm) -> list[dict]:
-    """Each step's ``wall``, ``assembly`` and ``linear`` seconds, each the slowest rank's."""
+    """Each step's seconds (``wall``, ``assembly``, ``residual``, ``linear``: the keys of
+    :attr:`porodolfinx.driver.RunResult.step_seconds`), each the slowest rank's."""
     every = comm.allgather(step_seconds)
     return [{key: max(rank[n][key] for rank in every) for key in step_seconds[n]} for n in range(len(step_seconds))]
 
